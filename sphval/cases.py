@@ -1,0 +1,74 @@
+"""Named case presets: the paper's dam breaks and the wall-treatment check.
+
+A preset is only a set of configuration defaults; every value can be overridden with
+``--set``. Geometry follows the paper: x along the tank from the reservoir's back wall,
+the vertical axis last. The paper's resolution is dx = 0.001 m in 2D (0.01 m in 3D); the
+presets default to coarser spacings so that a first run takes about a minute on one core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    description: str
+    defaults: dict = field(default_factory=dict)
+    paper_dx: float = 0.001
+    paper_dt: float = 5.0e-6
+
+
+CASES: dict[str, Case] = {}
+
+
+def _register(case: Case) -> None:
+    CASES[case.name] = case
+
+
+_register(Case(
+    "dry-bed-1",
+    "paper 2D dry bed I: d1=0.1, H1=0.2, d2=0.9 m (Martin & Moyce n^2=2; Fig. 4)",
+    dict(dim=2, column_width=0.1, column_height=0.2, tank_length=1.0, downstream_depth=0.0,
+         tank_height=0.3, dx=0.0025, t_end=0.25, sample_interval=0.0025,
+         snapshot_times=(0.0, 0.05, 0.1, 0.15, 0.2, 0.25)),
+))
+_register(Case(
+    "dry-bed-2",
+    "paper 2D dry bed II: d1=0.38, H1=0.15, d2=0.76 m (Janosi et al. 2004; Fig. 5)",
+    dict(dim=2, column_width=0.38, column_height=0.15, tank_length=1.14, downstream_depth=0.0,
+         tank_height=0.3, dx=0.005, t_end=1.0, sample_interval=0.005,
+         snapshot_times=(0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0)),
+))
+_register(Case(
+    "wet-bed",
+    "paper 2D wet bed: as dry bed II with H2=0.018 m downstream (plunging front; Fig. 6)",
+    dict(dim=2, column_width=0.38, column_height=0.15, tank_length=1.14, downstream_depth=0.018,
+         tank_height=0.3, dx=0.0045, t_end=0.8, sample_interval=0.005,
+         snapshot_times=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8)),
+))
+_register(Case(
+    "hydrostatic-tank",
+    "water at rest in a closed tank, 0.2 m x 0.1 m deep (the wall-treatment check)",
+    dict(dim=2, column_width=0.2, column_height=0.1, tank_length=0.2, downstream_depth=0.0,
+         tank_height=0.15, dx=0.005, t_end=0.5, sample_interval=0.01,
+         snapshot_times=(0.0, 0.5)),
+))
+_register(Case(
+    "column-3d",
+    "paper 3D: reservoir 0.4 x 0.6 x 0.4 m in a 1.6 x 0.6 m tank, 0.12 m square column (Figs. 8-9)",
+    dict(dim=3, column_width=0.4, column_height=0.4, tank_length=1.6, tank_width=0.6,
+         downstream_depth=0.0, tank_height=0.6, dx=0.04, t_end=1.0, sample_interval=0.01,
+         obstacle_x0=0.9, obstacle_x1=1.02, obstacle_y0=0.24, obstacle_y1=0.36,
+         snapshot_times=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0)),
+    paper_dx=0.01, paper_dt=2.0e-5,
+))
+_register(Case(
+    "hydrostatic-tank-3d",
+    "3D water at rest in a closed 0.2 x 0.2 m tank, 0.1 m deep (the 3D wall check)",
+    dict(dim=3, column_width=0.2, column_height=0.1, tank_length=0.2, tank_width=0.2,
+         downstream_depth=0.0, tank_height=0.15, dx=0.02, t_end=0.5, sample_interval=0.01,
+         snapshot_times=(0.0, 0.5)),
+    paper_dx=0.01, paper_dt=2.0e-5,
+))

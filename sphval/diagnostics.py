@@ -1,0 +1,74 @@
+"""Diagnostics sampled during a run (one row of ``timeseries.csv``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .equations import pair_geometry
+from .fronts import FrontContext, all_fronts, column_height
+
+
+def fluid_neighbour_counts(pg, kernel, h, n_fluid: int) -> np.ndarray:
+    """Number of fluid neighbours inside the kernel support, per fluid particle."""
+    inside = (pg.r2 < (kernel.support * h) ** 2) & (pg.j < n_fluid)
+    n = n_fluid
+    return (np.bincount(pg.i[inside], minlength=n)[:n] + np.bincount(pg.j[inside], minlength=n)[:n])
+
+
+def pressure_noise(pg, kernel, h, pressure, volume, n_fluid: int, scale: float) -> float:
+    """RMS over fluid particles of (P_a - Pbar_a) / scale, Pbar the Shepard neighbour average.
+
+    Pbar_a = sum_b V_b P_b W_ab / sum_b V_b W_ab over fluid particles b (a included); a
+    checkerboard pressure field makes this large, a smooth one keeps it near zero.
+    """
+    fluid = pg.j < n_fluid
+    i, j = pg.i[fluid], pg.j[fluid]
+    w = kernel.w(np.sqrt(pg.r2[fluid]), h)
+    w0 = float(kernel.w(np.array(0.0), h))
+    p = pressure[:n_fluid]
+    v = volume[:n_fluid]
+    num = v * p * w0 + np.bincount(i, v[j] * p[j] * w, n_fluid) + np.bincount(j, v[i] * p[i] * w, n_fluid)
+    den = v * w0 + np.bincount(i, v[j] * w, n_fluid) + np.bincount(j, v[i] * w, n_fluid)
+    return float(np.sqrt(np.mean(((p - num / den) / scale) ** 2)))
+
+
+def sample(cfg, kernel, geom, pairs, state, rates, mass, n_fluid: int, reflections: int,
+           dt: float, dt_limit: str, escaped: int) -> dict:
+    """All diagnostics at the current state, as a flat dict (SI units in the keys)."""
+    nf = n_fluid
+    pos = state.position
+    vel = state.velocity
+    rho = state.density
+    pg = pair_geometry(pairs.i, pairs.j, pos, kernel, cfg.h)
+    neighbours = fluid_neighbour_counts(pg, kernel, cfg.h, nf)
+    volume = mass / rho
+    ctx = FrontContext(pos[:, :nf], volume[:nf], neighbours, cfg.dx, cfg.h, kernel,
+                       cfg.front_min_neighbours, cfg.tank_length,
+                       centreline=0.5 * cfg.tank_width if cfg.dim == 3 else None,
+                       bed_level=cfg.downstream_depth)
+    fronts = all_fronts(ctx)
+    speed2 = sum(vel[d][:nf] ** 2 for d in range(cfg.dim))
+    m = mass[:nf]
+    row = {
+        "t_s": state.t,
+        "step": state.step,
+        "dt_s": dt,
+        "dt_limit": dt_limit,
+        "x_front_m": fronts[cfg.front_estimator],
+    }
+    for name, value in fronts.items():
+        row[f"x_front_{name}_m"] = value
+    row.update({
+        "column_height_m": column_height(ctx),
+        "mass_kg": float(m.sum()),
+        "kinetic_energy_J": float(0.5 * np.sum(m * speed2)),
+        "potential_energy_J": float(cfg.gravity * np.sum(m * pos[-1][:nf])),
+        "max_density_error": float(np.max(np.abs(rho[:nf] / cfg.rho0 - 1.0))),
+        "pressure_noise": pressure_noise(pg, kernel, cfg.h, rates.pressure, volume, nf,
+                                         cfg.rho0 * cfg.gravity * cfg.column_height),
+        "reflections": reflections,
+        "escaped": escaped,
+        "max_speed_m_per_s": float(np.sqrt(speed2.max())),
+        "nu_t_max_m2_per_s": rates.nu_t_max,
+    })
+    return row

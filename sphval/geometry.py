@@ -1,0 +1,183 @@
+"""Initial particle layout: fluid lattice, dummy wall particles, hydrostatic density.
+
+Conventions (2D and 3D alike; the vertical axis is the last coordinate):
+
+* The tank interior is the box [0, L] (x [0, B]) x [0, inf): open at the top. The wall
+  *surfaces* are the planes x = 0, x = L, (y = 0, y = B,) z = 0.
+* Every particle stands at the centre of a lattice cell of size dx. Fluid particles fill
+  the cells of each water body, so they sit dx/2 from a wall and a column of width d1
+  holds exactly d1/dx particles across.
+* Dummy wall particles fill the ``wall_layers`` (paper: 3) cells behind each wall surface:
+  the first layer lies on the wall (its cells touch the wall surface, centres dx/2 inside
+  the solid), the other two outside it. They are fixed, have zero velocity (no-slip), and
+  their density evolves with the continuity equation (10) like the fluid's (the "dynamic"
+  dummy-particle treatment); their pressure follows from EOS (15).
+* A square column (3D) is a box whose outermost ``wall_layers`` cells are wall particles.
+* Density is initialised hydrostatically: P = rho0 g (eta - z) with eta the local free
+  surface, rho = rho0 + P / c^2 (the inverse of EOS (15)), so a column at rest starts in
+  equilibrium. Wall particles take the hydrostatic value of the water above them.
+* Every particle has mass m = rho0 dx^d.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import SimConfig
+from .eos import density_from_pressure
+
+FLUID = 0
+WALL = 1
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box [lo, hi] in d dimensions."""
+
+    lo: tuple
+    hi: tuple
+
+    def contains(self, pos: np.ndarray, pad: float = 0.0) -> np.ndarray:
+        inside = np.ones(pos.shape[1], dtype=bool)
+        for d in range(pos.shape[0]):
+            inside &= (pos[d] >= self.lo[d] - pad) & (pos[d] <= self.hi[d] + pad)
+        return inside
+
+
+@dataclass(frozen=True)
+class TankGeometry:
+    """The tank, its water bodies and its obstacles, all in metres."""
+
+    dim: int
+    length: float
+    width: float  # 3D only
+    wall_height: float
+    water: tuple  # tuple[Box]
+    obstacles: tuple  # tuple[Box]
+
+    @property
+    def interior_lo(self) -> np.ndarray:
+        return np.zeros(self.dim)
+
+    @property
+    def interior_hi(self) -> np.ndarray:
+        """Upper corner of the tank interior (vertical: +inf, the tank is open)."""
+        hi = [self.length] + ([self.width] if self.dim == 3 else []) + [np.inf]
+        return np.array(hi)
+
+
+def tank_geometry(cfg: SimConfig) -> TankGeometry:
+    """The geometry of a dam-break tank from the configuration."""
+    d = cfg.dim
+    if d == 2:
+        water = [Box((0.0, 0.0), (cfg.column_width, cfg.column_height))]
+        if cfg.downstream_depth > 0:
+            water.append(Box((cfg.column_width, 0.0), (cfg.tank_length, cfg.downstream_depth)))
+        obstacles = []
+    else:
+        B = cfg.tank_width
+        water = [Box((0.0, 0.0, 0.0), (cfg.column_width, B, cfg.column_height))]
+        if cfg.downstream_depth > 0:
+            water.append(Box((cfg.column_width, 0.0, 0.0), (cfg.tank_length, B, cfg.downstream_depth)))
+        obstacles = []
+        if cfg.obstacle_x1 > cfg.obstacle_x0 and cfg.obstacle_y1 > cfg.obstacle_y0:
+            obstacles.append(Box((cfg.obstacle_x0, cfg.obstacle_y0, 0.0),
+                                 (cfg.obstacle_x1, cfg.obstacle_y1, cfg.tank_height)))
+    return TankGeometry(d, cfg.tank_length, cfg.tank_width, cfg.tank_height,
+                        tuple(water), tuple(obstacles))
+
+
+def lattice(lo, hi, dx) -> np.ndarray:
+    """Cell-centre lattice points inside [lo, hi], shape (dim, n), in C order (x slowest)."""
+    axes = []
+    for a, b in zip(lo, hi):
+        n = int(np.floor((b - a) / dx + 1e-9))
+        axes.append(a + (np.arange(n) + 0.5) * dx)
+    grids = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grids])
+
+
+def fluid_positions(geom: TankGeometry, dx: float) -> np.ndarray:
+    """Fluid particles on the lattice of every water body, minus obstacle cells."""
+    parts = []
+    for box in geom.water:
+        # a downstream layer starts on the lattice of the whole tank, so cells do not overlap
+        lo = np.array(box.lo)
+        hi = np.array(box.hi)
+        lo[0] = np.round(lo[0] / dx) * dx
+        pts = lattice(lo, hi, dx)
+        for obs in geom.obstacles:
+            pts = pts[:, ~obs.contains(pts)]
+        parts.append(pts)
+    return np.concatenate(parts, axis=1)
+
+
+def wall_positions(geom: TankGeometry, dx: float, layers: int) -> np.ndarray:
+    """Dummy particles filling ``layers`` cells behind every wall surface."""
+    t = layers * dx
+    d = geom.dim
+    lo = np.full(d, -t)
+    hi = np.array([geom.length + t] + ([geom.width + t] if d == 3 else []) + [geom.wall_height])
+    pts = lattice(lo, hi, dx)
+    inner_hi = geom.interior_hi
+    inside = np.ones(pts.shape[1], dtype=bool)
+    for k in range(d):
+        inside &= (pts[k] > 0.0) & (pts[k] < inner_hi[k])
+    walls = pts[:, ~inside]
+    # obstacle shells: cells of the box within `layers` cells of its surface
+    shells = []
+    for obs in geom.obstacles:
+        olo = np.array(obs.lo)
+        ohi = np.array(obs.hi)
+        cells = lattice(olo, ohi, dx)
+        core = Box(tuple(olo[:-1] + t) + (-np.inf,), tuple(ohi[:-1] - t) + (ohi[-1] - t,))
+        shells.append(cells[:, ~core.contains(cells)])
+    return np.concatenate([walls] + shells, axis=1) if shells else walls
+
+
+def surface_height(geom: TankGeometry, pos: np.ndarray) -> np.ndarray:
+    """Free-surface height of the water above each point (0 where there is none).
+
+    Horizontal coordinates are clamped into the tank first, so a side-wall particle takes
+    the surface of the water next to it.
+    """
+    d = geom.dim
+    horiz = pos[:-1].copy()
+    horiz[0] = np.clip(horiz[0], 0.0, geom.length)
+    if d == 3:
+        horiz[1] = np.clip(horiz[1], 0.0, geom.width)
+    eta = np.zeros(pos.shape[1])
+    for box in geom.water:
+        inside = np.ones(pos.shape[1], dtype=bool)
+        for k in range(d - 1):
+            inside &= (horiz[k] >= box.lo[k]) & (horiz[k] <= box.hi[k])
+        eta = np.where(inside, np.maximum(eta, box.hi[-1]), eta)
+    return eta
+
+
+@dataclass
+class InitialState:
+    position: np.ndarray  # (dim, N), fluid first then wall
+    density: np.ndarray  # (N,)
+    mass: np.ndarray  # (N,)
+    n_fluid: int
+    kind: np.ndarray  # (N,) FLUID or WALL
+
+
+def initial_state(cfg: SimConfig) -> InitialState:
+    """Lattice particles with hydrostatic density, fluid first, then walls."""
+    geom = tank_geometry(cfg)
+    fluid = fluid_positions(geom, cfg.dx)
+    wall = wall_positions(geom, cfg.dx, cfg.wall_layers)
+    pos = np.ascontiguousarray(np.concatenate([fluid, wall], axis=1))
+    depth = np.maximum(surface_height(geom, pos) - pos[-1], 0.0)
+    # wall particles above the water surface stay at rho0; those below it continue the profile
+    pressure = cfg.rho0 * cfg.gravity * depth
+    density = density_from_pressure(pressure, cfg.rho0, cfg.sound_speed)
+    n = pos.shape[1]
+    mass = np.full(n, cfg.rho0 * cfg.dx**cfg.dim)
+    kind = np.full(n, WALL, dtype=np.int8)
+    kind[: fluid.shape[1]] = FLUID
+    return InitialState(pos, density, mass, fluid.shape[1], kind)

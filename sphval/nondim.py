@@ -1,0 +1,111 @@
+"""Nondimensionalisation of dam-break quantities (Martin & Moyce 1952 conventions).
+
+Every conversion between SI quantities and the dimensionless axes of the reference data
+goes through one of the named functions below; nothing else in the package should write
+``sqrt(g/a)`` by hand.
+
+Conventions (a = initial column width, H0 = initial column height, n^2 = H0/a):
+
+* front time      T   = n * t * sqrt(g/a)        (:func:`martin_moyce_time`)
+* front position  Z   = z / a                    (:func:`front_position`)
+* height time     tau = t * sqrt(g/a)            (:func:`height_time`, no factor n)
+* residual height H   = eta / H0                 (:func:`residual_height`)
+
+All functions accept scalars or numpy arrays and return floats or float arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+G_DEFAULT = 9.81  # m/s^2
+
+__all__ = [
+    "G_DEFAULT",
+    "aspect_ratio_n2",
+    "front_position",
+    "front_position_to_metres",
+    "height_time",
+    "height_time_to_seconds",
+    "martin_moyce_time",
+    "martin_moyce_time_to_seconds",
+    "residual_height",
+    "residual_height_to_metres",
+]
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return value
+
+
+def _asfloat(x):
+    arr = np.asarray(x, dtype=float)
+    return arr if arr.ndim else float(arr)
+
+
+def aspect_ratio_n2(column_height: float, column_width: float) -> float:
+    """Aspect ratio n^2 = H0 / a of the initial water column.
+
+    ``column_height`` is H0 [m], ``column_width`` is a [m].
+    """
+    return _positive("column_height", column_height) / _positive("column_width", column_width)
+
+
+def martin_moyce_time(t, a: float, n2: float, g: float = G_DEFAULT):
+    """Martin & Moyce front time T = n * t * sqrt(g / a), with n = sqrt(n^2).
+
+    Equivalently T = t * sqrt(g * H0) / a.  ``t`` in s, ``a`` in m, ``g`` in m/s^2.
+    """
+    a = _positive("a", a)
+    n = np.sqrt(_positive("n2", n2))
+    g = _positive("g", g)
+    return _asfloat(n * np.asarray(t, dtype=float) * np.sqrt(g / a))
+
+
+def martin_moyce_time_to_seconds(T, a: float, n2: float, g: float = G_DEFAULT):
+    """Inverse of :func:`martin_moyce_time`: t = T / (n * sqrt(g / a)) [s]."""
+    a = _positive("a", a)
+    n = np.sqrt(_positive("n2", n2))
+    g = _positive("g", g)
+    return _asfloat(np.asarray(T, dtype=float) / (n * np.sqrt(g / a)))
+
+
+def front_position(z, a: float):
+    """Dimensionless front position Z = z / a (z measured from the back wall, in m)."""
+    a = _positive("a", a)
+    return _asfloat(np.asarray(z, dtype=float) / a)
+
+
+def front_position_to_metres(Z, a: float):
+    """Inverse of :func:`front_position`: z = Z * a [m]."""
+    a = _positive("a", a)
+    return _asfloat(np.asarray(Z, dtype=float) * a)
+
+
+def height_time(t, a: float, g: float = G_DEFAULT):
+    """Martin & Moyce residual-height time tau = t * sqrt(g / a) (no factor n)."""
+    a = _positive("a", a)
+    g = _positive("g", g)
+    return _asfloat(np.asarray(t, dtype=float) * np.sqrt(g / a))
+
+
+def height_time_to_seconds(tau, a: float, g: float = G_DEFAULT):
+    """Inverse of :func:`height_time`: t = tau / sqrt(g / a) [s]."""
+    a = _positive("a", a)
+    g = _positive("g", g)
+    return _asfloat(np.asarray(tau, dtype=float) / np.sqrt(g / a))
+
+
+def residual_height(eta, H0: float):
+    """Dimensionless residual column height H = eta / H0 (eta = height at the back wall)."""
+    H0 = _positive("H0", H0)
+    return _asfloat(np.asarray(eta, dtype=float) / H0)
+
+
+def residual_height_to_metres(H, H0: float):
+    """Inverse of :func:`residual_height`: eta = H * H0 [m]."""
+    H0 = _positive("H0", H0)
+    return _asfloat(np.asarray(H, dtype=float) * H0)

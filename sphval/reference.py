@@ -1,0 +1,249 @@
+"""Loader for the experimental reference data shipped in the project's ``data/`` folder.
+
+Each CSV starts with ``#`` comment lines (provenance, definitions, caveats) followed by a
+header row and numeric rows.  :func:`load_reference` returns a :class:`ReferenceSeries`
+holding the two axes used for comparison plus every header comment line verbatim.
+
+The data folder is ``<repo>/data`` (``Path(__file__).resolve().parent.parent / "data"``)
+unless the environment variable ``SPHVAL_DATA`` names another folder.
+
+Conventions are checked explicitly: :func:`check_conventions` raises
+:class:`ReferenceMismatchError` when a run's aspect ratio n^2 = H0/a differs from the
+series' n^2 -- comparing an n^2 = 1 run with n^2 = 2 data is an error, not a plot.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "DATA_ENV_VAR",
+    "FRONT_REFERENCES",
+    "HEIGHT_REFERENCE",
+    "PRIMARY_FRONT_REFERENCE",
+    "REFERENCES",
+    "ReferenceMismatchError",
+    "ReferenceSeries",
+    "ReferenceSpec",
+    "UnknownReferenceError",
+    "check_conventions",
+    "citation",
+    "data_dir",
+    "list_references",
+    "load_reference",
+]
+
+DATA_ENV_VAR = "SPHVAL_DATA"
+
+#: Martin & Moyce (1952) column width a = 2.25 in, in metres.
+MARTIN_MOYCE_A_M = 2.25 * 0.0254
+
+
+class ReferenceMismatchError(ValueError):
+    """A run and a reference series use incompatible conventions (e.g. different n^2)."""
+
+
+class UnknownReferenceError(KeyError):
+    """No reference series is registered under the requested name."""
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """How to read one registered series from its CSV file."""
+
+    filename: str  # relative to the data folder
+    quantity: str  # "front", "height", "force" or "velocity"
+    x_col: str
+    y_col: str
+    n2: float | None  # aspect ratio H0/a of the experiment; None if not a column collapse
+    a_m: float | None  # experiment's column width a [m]; None if not applicable
+    description: str
+
+
+@dataclass
+class ReferenceSeries:
+    """One reference curve y(x) on its own (normally dimensionless) axes."""
+
+    name: str
+    quantity: str
+    x: np.ndarray
+    y: np.ndarray
+    x_name: str
+    y_name: str
+    n2: float | None
+    a_m: float | None
+    source: str
+    header: list[str] = field(default_factory=list)
+    path: Path | None = None
+    description: str = ""
+
+    def __len__(self) -> int:
+        return int(self.x.size)
+
+
+_MM = "martin_moyce_1952"
+_YP = "yeh_petroff"
+
+#: Registry of named reference series.
+REFERENCES: dict[str, ReferenceSpec] = {
+    "martin-moyce-table2": ReferenceSpec(
+        f"{_MM}/front_n2-2_table2.csv", "front", "T", "Z", 2.0, MARTIN_MOYCE_A_M,
+        "Martin & Moyce (1952) surge front, Table 2 (primary anchor, T <= 3.33)",
+    ),
+    "martin-moyce-fig3-long": ReferenceSpec(
+        f"{_MM}/front_n2-2_a2.25in_fig3_long.csv", "front", "T", "Z", 2.0, MARTIN_MOYCE_A_M,
+        "Martin & Moyce (1952) surge front digitised from Fig. 3 (to Z ~ 14)",
+    ),
+    "martin-moyce-lethe": ReferenceSpec(
+        f"{_MM}/front_n2-2_lethe_transcription.csv", "front", "T", "Z", 2.0, MARTIN_MOYCE_A_M,
+        "Martin & Moyce (1952) surge front, independent transcription (Lethe)",
+    ),
+    "martin-moyce-koshizuka-oka": ReferenceSpec(
+        f"{_MM}/front_n2-2_via_koshizuka_oka_1996.csv", "front", "T", "Z", 2.0,
+        MARTIN_MOYCE_A_M,
+        "Martin & Moyce (1952) surge front as re-plotted by Koshizuka & Oka (1996); "
+        "dimensional columns of the file are for a = 1 m, T/Z derived",
+    ),
+    "martin-moyce-table6-height": ReferenceSpec(
+        f"{_MM}/height_n2-2_table6.csv", "height", "tau", "H", 2.0, MARTIN_MOYCE_A_M,
+        "Martin & Moyce (1952) residual column height at the back wall, Table 6",
+    ),
+    "yeh-petroff-force": ReferenceSpec(
+        f"{_YP}/force_on_column.csv", "force", "t_s", "F_N", None, None,
+        "Yeh & Petroff: streamwise force on the square column [N] vs t [s]",
+    ),
+    "yeh-petroff-velocity": ReferenceSpec(
+        f"{_YP}/velocity_probe.csv", "velocity", "t_s", "u_m_per_s", None, None,
+        "Yeh & Petroff: streamwise velocity at x = 0.814 m [m/s] vs t [s] "
+        "(t = 0 ~ bore arrival)",
+    ),
+}
+
+PRIMARY_FRONT_REFERENCE = "martin-moyce-table2"
+FRONT_REFERENCES: tuple[str, ...] = (
+    "martin-moyce-table2",
+    "martin-moyce-fig3-long",
+    "martin-moyce-lethe",
+    "martin-moyce-koshizuka-oka",
+)
+HEIGHT_REFERENCE = "martin-moyce-table6-height"
+
+
+def data_dir() -> Path:
+    """The reference data folder: ``$SPHVAL_DATA`` if set, else ``<repo>/data``."""
+    override = os.environ.get(DATA_ENV_VAR)
+    if override:
+        return Path(override).expanduser().resolve()
+    return Path(__file__).resolve().parent.parent / "data"
+
+
+def list_references() -> list[str]:
+    """Names of all registered reference series, in registry order."""
+    return list(REFERENCES)
+
+
+def _spec(name: str) -> ReferenceSpec:
+    try:
+        return REFERENCES[name]
+    except KeyError:
+        known = ", ".join(REFERENCES)
+        raise UnknownReferenceError(
+            f"unknown reference {name!r}; known references: {known}"
+        ) from None
+
+
+def _split_csv(path: Path) -> tuple[list[str], str]:
+    """Split a data file into its '#' comment lines (verbatim) and the CSV body."""
+    header: list[str] = []
+    body: list[str] = []
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            if line.startswith("#"):
+                header.append(line.rstrip("\r\n"))
+            elif line.strip():
+                body.append(line)
+    return header, "".join(body)
+
+
+def _source_from_header(header: list[str]) -> str:
+    """Compose a citation string from the publication and 'Found in' header lines."""
+    pubs: list[str] = []
+    found: list[str] = []
+    for line in header:
+        text = line.lstrip("#").strip()
+        low = text.lower()
+        if low.startswith(("original publication", "publications", "experiment:")):
+            pubs.append(text.split(":", 1)[1].strip())
+        elif low.startswith("found in"):
+            found.append(text.split(":", 1)[1].strip())
+    parts = pubs[:]
+    if found:
+        parts.append("digitisation found in " + "; ".join(found))
+    return " | ".join(parts)
+
+
+def load_reference(name: str) -> ReferenceSeries:
+    """Load the registered series ``name`` (see :func:`list_references`)."""
+    spec = _spec(name)
+    path = data_dir() / spec.filename
+    if not path.is_file():
+        raise FileNotFoundError(f"reference data file for {name!r} not found: {path}")
+    header, body = _split_csv(path)
+    frame = pd.read_csv(io.StringIO(body))
+    for col in (spec.x_col, spec.y_col):
+        if col not in frame.columns:
+            raise ValueError(f"{path}: column {col!r} missing (have {list(frame.columns)})")
+    x = frame[spec.x_col].to_numpy(dtype=float)
+    y = frame[spec.y_col].to_numpy(dtype=float)
+    return ReferenceSeries(
+        name=name,
+        quantity=spec.quantity,
+        x=x,
+        y=y,
+        x_name=spec.x_col,
+        y_name=spec.y_col,
+        n2=spec.n2,
+        a_m=spec.a_m,
+        source=_source_from_header(header),
+        header=header,
+        path=path,
+        description=spec.description,
+    )
+
+
+def citation(name: str) -> str:
+    """Citation/provenance string of the registered series ``name``."""
+    return load_reference(name).source
+
+
+def check_conventions(series: ReferenceSeries, n2_run: float, tol: float = 0.05) -> None:
+    """Raise :class:`ReferenceMismatchError` unless the run's n^2 matches the series' n^2.
+
+    The test is on the relative difference |n2_run - n2_ref| / n2_ref <= ``tol``.  A series
+    without an n^2 convention (not a column collapse) cannot be compared with a
+    column-collapse run either.
+    """
+    n2_run = float(n2_run)
+    if series.n2 is None:
+        raise ReferenceMismatchError(
+            f"reference {series.name!r} ({series.quantity}) has no n^2 = H0/a convention; "
+            "it cannot be compared with a column-collapse run"
+        )
+    if not np.isfinite(n2_run) or n2_run <= 0:
+        raise ReferenceMismatchError(f"run aspect ratio n^2 = {n2_run!r} is not valid")
+    rel = abs(n2_run - series.n2) / series.n2
+    if rel > tol:
+        raise ReferenceMismatchError(
+            f"run has n^2 = H0/a = {n2_run:g} but reference {series.name!r} is for "
+            f"n^2 = {series.n2:g} (relative difference {rel:.3g} > tol {tol:g}); "
+            "the dimensionless curves are not comparable"
+        )

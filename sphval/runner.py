@@ -1,0 +1,116 @@
+"""Run a configuration into a directory: config.json, meta.json, timeseries.csv, snapshots.
+
+See ``docs/run-format.md`` for the layout. Files are written to temporary names and moved
+into place, so a reader never sees a half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import scipy
+
+from . import __version__
+from .config import SimConfig
+from .simulation import Progress, SimulationResult, simulate
+
+
+def git_commit() -> str | None:
+    """The commit of the sphval source tree, with '+dirty' if it has local changes."""
+    here = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
+                                text=True, timeout=5).stdout.strip()
+        if not commit:
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", str(here)], cwd=here,
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return commit + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def environment() -> dict:
+    """Code and machine versions recorded with every result."""
+    return {
+        "sphval_version": __version__,
+        "git_commit": git_commit(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "pandas": pd.__version__,
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor() or None,
+    }
+
+
+def write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def save_snapshot(directory: Path, index: int, state, pressure, kind, cfg: SimConfig) -> Path:
+    """One particle snapshot as NPZ (positions, velocities, density, pressure, kind)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"snapshot_{index:04d}.npz"
+    tmp = directory / f"snapshot_{index:04d}.tmp.npz"
+    np.savez_compressed(tmp, t=state.t, step=state.step, position=state.position,
+                        velocity=state.velocity, density=state.density, pressure=pressure,
+                        kind=kind, dx=cfg.dx, dim=cfg.dim)
+    os.replace(tmp, path)
+    return path
+
+
+def result_meta(result: SimulationResult) -> dict:
+    meta = environment()
+    meta.update({
+        "case": result.config.case,
+        "n_fluid": result.n_fluid,
+        "n_wall": result.n_wall,
+        "n_steps": result.n_steps,
+        "n_pair_builds": result.n_pair_builds,
+        "t_reached_s": result.final_state.t,
+        "wall_time_s": result.wall_time_s,
+        "particle_steps_per_s": result.particle_steps_per_s,
+        "dt_limit_counts": result.dt_limit_counts,
+        "status": result.status,
+        "reason": result.reason,
+        "front_estimator": result.config.front_estimator,
+        "max_escaped": int(max((r["escaped"] for r in result.rows), default=0)),
+        "total_reflections": int(result.rows[-1]["reflections"]) if result.rows else 0,
+    })
+    return meta
+
+
+def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
+                     label: str | None = None) -> dict:
+    """Simulate ``cfg`` and write its run directory; returns meta.json's content.
+
+    The configuration is written first (so a crashed run can be traced), the time series
+    and meta.json last.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / "config.json", cfg.to_json() + "\n")
+    snaps = out / "snapshots"
+
+    def on_snapshot(index, state, pressure, kind):
+        save_snapshot(snaps, index, state, pressure, kind, cfg)
+
+    prog = Progress(cfg.t_end, label or cfg.case, enabled=progress)
+    result = simulate(cfg, on_snapshot=on_snapshot, progress=prog)
+    frame = pd.DataFrame(result.rows)
+    tmp = out / "timeseries.csv.tmp"
+    frame.to_csv(tmp, index=False, float_format="%.9g")
+    os.replace(tmp, out / "timeseries.csv")
+    meta = result_meta(result)
+    write_atomic(out / "meta.json", json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    return meta

@@ -1,0 +1,229 @@
+"""The time loop: kick-drift-kick leapfrog (velocity Verlet), one force evaluation per step.
+
+Density is advanced like a position (it is the acoustic partner of the velocity):
+
+    U^{n+1/2}   = U^n + dt/2 a^n
+    rho^{n+1}   = rho^n + dt [eq. (10) at (x^n, U^{n+1/2}) + density diffusion at (x^n, rho^n)]
+    x^{n+1}     = x^n + dt U^{n+1/2}       (then mirror reflection at the walls)
+    a^{n+1}     = eqs. (11)-(14) at (x^{n+1}, rho^{n+1}, U^{n+1/2})
+    U^{n+1}     = U^{n+1/2} + dt/2 a^{n+1}
+
+For the acoustic pair (rho, U) this is the symplectic velocity Verlet scheme, stable up to
+the CFL limit. (Advancing rho and U both with the rates of the same instant is forward
+Euler for sound waves and grows a checkerboard within a few hundred steps.) The
+continuity sum reuses the pair geometry of the last force pass, so each step evaluates the
+kernel once. The viscous and turbulent terms see the half-step velocity U^{n+1/2}.
+
+Time step (``timestep = "adaptive"``, the default): the smallest of the acoustic limit
+cfl h / (c + max|U|), the force limit force_cfl sqrt(h / max|a|) and the viscous limit
+viscous_cfl h^2 / (mu/rho0 + max nu_t); the limit that set each step is counted.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import SimConfig
+from .diagnostics import sample
+from .geometry import initial_state, tank_geometry
+from .kernels import make_kernel
+from .neighbours import build_pairs, needs_rebuild
+from .rhs import compute_rates, continuity_rate
+from .walls import outside_count, reflect_obstacles, reflect_tank
+
+
+@dataclass
+class State:
+    """The evolving state, owned by the integrator."""
+
+    position: np.ndarray  # (dim, N)
+    velocity: np.ndarray  # (dim, N); wall rows stay zero
+    density: np.ndarray  # (N,)
+    t: float = 0.0
+    step: int = 0
+
+
+@dataclass
+class SimulationResult:
+    config: SimConfig
+    status: str  # "completed" or "failed"
+    reason: str | None
+    rows: list  # diagnostics rows
+    n_fluid: int
+    n_wall: int
+    n_steps: int
+    wall_time_s: float
+    n_pair_builds: int
+    dt_limit_counts: dict
+    final_state: State
+    mass: np.ndarray
+    kind: np.ndarray
+    snapshots_written: list = field(default_factory=list)
+
+    @property
+    def particle_steps_per_s(self) -> float:
+        n = self.n_fluid + self.n_wall
+        return n * self.n_steps / self.wall_time_s if self.wall_time_s > 0 else float("nan")
+
+
+def kernel_for(cfg: SimConfig):
+    return make_kernel(cfg.kernel, cfg.dim, cfg.gaussian_cutoff if cfg.kernel == "gaussian" else None)
+
+
+def choose_dt(cfg: SimConfig, state: State, rates, n_fluid: int) -> tuple[float, str]:
+    """The adaptive (or fixed) time step and the name of the limit that set it."""
+    if cfg.timestep == "fixed":
+        return cfg.dt, "fixed"
+    h = cfg.h
+    vel = state.velocity
+    speed2 = vel[0][:n_fluid] ** 2
+    acc2 = rates.acceleration[0][:n_fluid] ** 2
+    for d in range(1, cfg.dim):
+        speed2 = speed2 + vel[d][:n_fluid] ** 2
+        acc2 = acc2 + rates.acceleration[d][:n_fluid] ** 2
+    vmax = math.sqrt(float(speed2.max(initial=0.0)))
+    amax = math.sqrt(float(acc2.max(initial=0.0)))
+    limits = {"acoustic": cfg.cfl * h / (cfg.sound_speed + vmax)}
+    if amax > 0:
+        limits["force"] = cfg.force_cfl * math.sqrt(h / amax)
+    nu = cfg.viscosity / cfg.rho0 + rates.nu_t_max
+    if nu > 0:
+        limits["viscous"] = cfg.viscous_cfl * h * h / nu
+    name = min(limits, key=limits.get)
+    return limits[name], name
+
+
+class Progress:
+    """A one-line progress display with ETA on a terminal; silent otherwise."""
+
+    def __init__(self, t_end: float, label: str, enabled: bool | None = None):
+        self.t_end = t_end
+        self.label = label
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.start = time.perf_counter()
+        self.last = 0.0
+
+    def update(self, t: float, step: int, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if not force and now - self.last < 0.5:
+            return
+        self.last = now
+        elapsed = now - self.start
+        frac = min(t / self.t_end, 1.0)
+        eta = elapsed * (1 - frac) / frac if frac > 0 else float("nan")
+        sys.stderr.write(f"\r{self.label}: t={t:.4f}/{self.t_end:g} s  step {step}  "
+                         f"{100 * frac:5.1f}%  ETA {eta:6.0f} s ")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
+             max_steps: int | None = None) -> SimulationResult:
+    """Run ``cfg`` to ``t_end`` (or ``max_steps``); never raises on a blow-up.
+
+    ``on_snapshot(index, state, pressure, kind)`` is called at each of ``snapshot_times``.
+    """
+    kernel = kernel_for(cfg)
+    geom = tank_geometry(cfg)
+    init = initial_state(cfg)
+    nf = init.n_fluid
+    n = init.position.shape[1]
+    mass = init.mass
+    state = State(init.position.copy(), np.zeros_like(init.position), init.density.copy())
+    skin = cfg.skin * cfg.h
+    radius = kernel.support * cfg.h + skin
+    pairs = build_pairs(state.position, nf, radius)
+    rates = compute_rates(cfg, kernel, pairs, state.position, state.velocity, state.density, mass, nf)
+
+    rows = []
+    reflections = 0
+    dt, dt_limit = choose_dt(cfg, state, rates, nf)
+    counts: dict[str, int] = {}
+    snap_times = sorted(cfg.snapshot_times)
+    snap_next = 0
+    next_sample = 0.0
+    status, reason = "completed", None
+    t0 = time.perf_counter()
+    eps_t = 1e-9 * cfg.t_end
+
+    def record():
+        rows.append(sample(cfg, kernel, geom, pairs, state, rates, mass, nf, reflections, dt,
+                           dt_limit, outside_count(state.position, nf, geom)))
+
+    def snapshots():
+        nonlocal snap_next
+        while snap_next < len(snap_times) and state.t >= snap_times[snap_next] - eps_t:
+            if on_snapshot is not None:
+                on_snapshot(snap_next, state, rates.pressure, init.kind)
+            snap_next += 1
+
+    record()
+    next_sample += cfg.sample_interval
+    snapshots()
+    while state.t < cfg.t_end - eps_t:
+        if max_steps is not None and state.step >= max_steps:
+            break
+        dt, dt_limit = choose_dt(cfg, state, rates, nf)
+        if state.t + dt > cfg.t_end:
+            dt, dt_limit = cfg.t_end - state.t, "output"
+        counts[dt_limit] = counts.get(dt_limit, 0) + 1
+        half = 0.5 * dt
+        pos, vel, rho = state.position, state.velocity, state.density
+        for d in range(cfg.dim):  # kick (fluid only: walls are fixed)
+            vel[d][:nf] += half * rates.acceleration[d][:nf]
+        rho += dt * (continuity_rate(rates.geometry, vel, mass, n) + rates.diffusion_rate)
+        for d in range(cfg.dim):  # drift
+            pos[d][:nf] += dt * vel[d][:nf]
+        reflections += reflect_tank(pos, vel, nf, geom)
+        if geom.obstacles:
+            reflections += reflect_obstacles(pos, vel, nf, geom)
+        if needs_rebuild(pairs, pos, skin):
+            pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1)
+        rates = compute_rates(cfg, kernel, pairs, pos, vel, rho, mass, nf)
+        for d in range(cfg.dim):  # second kick
+            vel[d][:nf] += half * rates.acceleration[d][:nf]
+        state.t += dt
+        state.step += 1
+
+        bad = _blow_up(cfg, state, nf)
+        if bad:
+            status, reason = "failed", f"step {state.step}, t = {state.t:.6g} s: {bad}"
+            record()
+            break
+        if state.t >= next_sample - eps_t:
+            record()
+            next_sample += cfg.sample_interval
+        snapshots()
+        if progress is not None:
+            progress.update(state.t, state.step)
+    if status == "completed" and rows[-1]["step"] != state.step:
+        record()
+    if progress is not None:
+        progress.update(state.t, state.step, force=True)
+        progress.close()
+    wall = time.perf_counter() - t0
+    return SimulationResult(cfg, status, reason, rows, nf, n - nf, state.step, wall,
+                            pairs.n_builds, counts, state, mass, init.kind)
+
+
+def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:
+    """A message when the state is not finite or the density error passed its bound."""
+    rho = state.density
+    if not np.all(np.isfinite(rho)) or not all(np.all(np.isfinite(v[:nf])) for v in state.velocity):
+        return "non-finite density or velocity (NaN/inf)"
+    err = float(np.max(np.abs(rho[:nf] / cfg.rho0 - 1.0)))
+    if err > cfg.density_error_limit:
+        return (f"density error max|rho/rho0 - 1| = {err:.3g} exceeds density_error_limit = "
+                f"{cfg.density_error_limit:g}")
+    return None

@@ -1,0 +1,101 @@
+"""Turbulence: the Smagorinsky / mixing-length eddy-viscosity closure, eqs. (5), (6), (13).
+
+Strain rate. The velocity gradient at a fluid particle uses the SPH *difference* form
+
+    (dU_k/dx_l)_a = -sum_b (m_b / rho_b) (U_a - U_b)_k (grad_a W_ab)_l,
+
+which is exact for a uniform field; wall particles take part as neighbours with U = 0
+(so the no-slip wall shears the fluid). S_kl = (G_kl + G_lk) / 2.
+
+Closure. Eq. (6): nu_t = l^2 sqrt(2 S:S) with l = Cs h. The paper's k = -R_ii/2 is circular,
+so k follows Yoshizawa's model k = C_I l^2 (2 S:S) (C_I = 0.0066 by default, a
+configuration value). Eq. (5): R = 2 nu_t S - (2/3) k I. With Cs = 0 both nu_t and k
+are exactly zero, so the Reynolds-stress term adds exact zeros: bit-for-bit the laminar
+model. R is computed for fluid particles only; wall particles carry R = 0.
+
+Models are registered in ``TURBULENCE_MODELS``: ``none`` (laminar) and ``smagorinsky``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .equations import PairGeometry, scatter_symmetric
+
+
+def tensor_components(dim: int) -> list[tuple[int, int]]:
+    """Independent components (k, l), k <= l, of a symmetric dim x dim tensor."""
+    return [(k, l) for k in range(dim) for l in range(k, dim)]
+
+
+def strain_rate(pg: PairGeometry, uij, volume, n: int, dim: int) -> dict:
+    """Mean strain-rate tensor S_kl at every particle from the difference-form gradient.
+
+    Returns {(k, l): array (n,)} for k <= l.
+    """
+    S = {}
+    for k, l in tensor_components(dim):
+        if k == l:
+            q = uij[k] * pg.rij[k] * pg.F
+        else:
+            q = 0.5 * (uij[k] * pg.rij[l] + uij[l] * pg.rij[k]) * pg.F
+        S[(k, l)] = -scatter_symmetric(pg, volume, q, n)
+    return S
+
+
+def strain_rate_norm_squared(S: dict, dim: int) -> np.ndarray:
+    """2 S:S = 2 sum_kl S_kl S_kl."""
+    out = np.zeros_like(next(iter(S.values())))
+    for (k, l), s in S.items():
+        out += (2.0 if k == l else 4.0) * s * s
+    return out
+
+
+def eddy_viscosity(S2: np.ndarray, cs: float, h: float) -> np.ndarray:
+    """Smagorinsky eddy viscosity, eq. (6): nu_t = (Cs h)^2 sqrt(2 S:S)."""
+    l = cs * h
+    return l * l * np.sqrt(S2)
+
+
+def yoshizawa_k(S2: np.ndarray, cs: float, ci: float, h: float) -> np.ndarray:
+    """Turbulent kinetic energy closure k = C_I l^2 (2 S:S), l = Cs h (Yoshizawa)."""
+    l = cs * h
+    return ci * l * l * S2
+
+
+def reynolds_stress(S: dict, nu_t, k, dim: int) -> dict:
+    """Eq. (5): R_kl = 2 nu_t S_kl - (2/3) k delta_kl."""
+    R = {}
+    for (a, b), s in S.items():
+        R[(a, b)] = 2.0 * nu_t * s - ((2.0 / 3.0) * k if a == b else 0.0)
+    return R
+
+
+def reynolds_stress_pair(pg: PairGeometry, R_over_rho: dict, dim: int) -> list:
+    """Reynolds-stress term, eq. (13): (R_a/rho_a + R_b/rho_b) . grad_a W_ab per dimension.
+
+    Scattered antisymmetrically with the masses it is (1/rho) div(rho R) at both ends.
+    """
+    out = [np.zeros_like(pg.F) for _ in range(dim)]
+    for (k, l), R in R_over_rho.items():
+        Rab = (R[pg.i] + R[pg.j]) * pg.F
+        out[k] += Rab * pg.rij[l]
+        if k != l:
+            out[l] += Rab * pg.rij[k]
+    return out
+
+
+@dataclass(frozen=True)
+class TurbulenceModel:
+    name: str
+    description: str
+
+
+TURBULENCE_MODELS = {
+    "none": TurbulenceModel("none", "laminar: eq. (14) without the Reynolds-stress term (13)"),
+    "smagorinsky": TurbulenceModel(
+        "smagorinsky",
+        "mixing-length eddy viscosity, eqs. (5)-(6), l = Cs h, Yoshizawa k = C_I l^2 2S:S"),
+}
