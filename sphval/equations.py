@@ -45,16 +45,42 @@ def gather_difference(values, i, j):
     return values[i] - values[j]
 
 
-def scatter_antisymmetric(pg: PairGeometry, mass, q, n):
-    """sum_b m_b q_ab at a, and -sum_a m_a q_ab at b (q a scalar pair array)."""
-    return (np.bincount(pg.i, weights=mass[pg.j] * q, minlength=n)
-            - np.bincount(pg.j, weights=mass[pg.i] * q, minlength=n))
+@dataclass
+class PairWeights:
+    """A per-particle weight (mass, volume) seen from each end of every pair.
+
+    ``at_i`` multiplies contributions accumulated at i (so it holds w_j), ``at_j`` those
+    at j (w_i). A uniform weight is kept as one scalar, which saves two gathers and two
+    multiplications per scatter.
+    """
+
+    at_i: np.ndarray | float
+    at_j: np.ndarray | float
+
+    @classmethod
+    def of(cls, pg: PairGeometry, values: np.ndarray) -> "PairWeights":
+        first = values.flat[0]
+        if np.all(values == first):
+            return cls(float(first), float(first))
+        return cls(values[pg.j], values[pg.i])
+
+    @property
+    def uniform(self) -> bool:
+        return np.ndim(self.at_i) == 0
 
 
-def scatter_symmetric(pg: PairGeometry, weight, q, n):
+def scatter_antisymmetric(pg: PairGeometry, w: PairWeights, q, n):
+    """sum_b w_b q_ab at a, and -sum_a w_a q_ab at b (q a scalar pair array)."""
+    if w.uniform:
+        return w.at_i * (np.bincount(pg.i, q, n) - np.bincount(pg.j, q, n))
+    return np.bincount(pg.i, w.at_i * q, n) - np.bincount(pg.j, w.at_j * q, n)
+
+
+def scatter_symmetric(pg: PairGeometry, w: PairWeights, q, n):
     """sum_b w_b q_ab at a, and sum_a w_a q_ab at b (q a scalar pair array)."""
-    return (np.bincount(pg.i, weights=weight[pg.j] * q, minlength=n)
-            + np.bincount(pg.j, weights=weight[pg.i] * q, minlength=n))
+    if w.uniform:
+        return w.at_i * (np.bincount(pg.i, q, n) + np.bincount(pg.j, q, n))
+    return np.bincount(pg.i, w.at_i * q, n) + np.bincount(pg.j, w.at_j * q, n)
 
 
 def continuity_pair(pg: PairGeometry, uij) -> np.ndarray:

@@ -104,7 +104,7 @@ class DoubleCosine(Kernel):
 class TruncatedGaussian(Kernel):
     """Gaussian kernel, Yang & Peng eq. (17), truncated at ``support * h`` (default 3h).
 
-    G(r, h) = exp(-(r/h)^2) / (sqrt(pi) h)^d for r <= 3h, else 0. It is *not* renormalised:
+    G(r, h) = exp(-(r/h)^2) / (sqrt(pi) h)^d for r < 3h, else 0. It is *not* renormalised:
     the truncation loses a mass fraction given by :meth:`mass_deficit`
     (1D: erfc(3) = 2.2e-5; 2D: exp(-9) = 1.2e-4; 3D: erfc(3) + 6/sqrt(pi) exp(-9) = 4.4e-4).
     """
@@ -119,20 +119,20 @@ class TruncatedGaussian(Kernel):
         r = np.asarray(r, dtype=float)
         q = r / h
         val = np.exp(-q * q) / (sqrt(pi) * h) ** self.dim
-        return np.where(q <= self.support, val, 0.0)
+        return np.where(q < self.support, val, 0.0)
 
     def dw_dr(self, r, h):
         """Radial derivative of eq. (17): -2 r/h^2 G."""
         r = np.asarray(r, dtype=float)
         q = r / h
         val = -2.0 * r / (h * h) * np.exp(-q * q) / (sqrt(pi) * h) ** self.dim
-        return np.where(q <= self.support, val, 0.0)
+        return np.where(q < self.support, val, 0.0)
 
     def f(self, r, h):
         r = np.asarray(r, dtype=float)
         q = r / h
         val = -2.0 / (h * h) * np.exp(-q * q) / (sqrt(pi) * h) ** self.dim
-        return np.where(q <= self.support, val, 0.0)
+        return np.where(q < self.support, val, 0.0)
 
     def f0(self, h):
         return -2.0 / (h * h) / (sqrt(pi) * h) ** self.dim
@@ -171,9 +171,10 @@ class WendlandC2(Kernel):
         """Kernel value."""
         q = np.asarray(r, dtype=float) / h
         t = np.maximum(1.0 - 0.5 * q, 0.0)
+        t2 = t * t  # products, not **: np.power is several times slower
         if self.dim == 1:
-            return self._alpha(h) * t**3 * (1.5 * q + 1.0)
-        return self._alpha(h) * t**4 * (2.0 * q + 1.0)
+            return self._alpha(h) * t2 * t * (1.5 * q + 1.0)
+        return self._alpha(h) * t2 * t2 * (2.0 * q + 1.0)
 
     def dw_dr(self, r, h):
         """Radial derivative: 1D alpha/h (-3 q t^2); 2D/3D alpha/h (-5 q t^3), t = 1 - q/2."""
@@ -181,14 +182,14 @@ class WendlandC2(Kernel):
         t = np.maximum(1.0 - 0.5 * q, 0.0)
         if self.dim == 1:
             return self._alpha(h) / h * (-3.0 * q * t * t)
-        return self._alpha(h) / h * (-5.0 * q * t**3)
+        return self._alpha(h) / h * (-5.0 * q * t * t * t)
 
     def f(self, r, h):
         q = np.asarray(r, dtype=float) / h
         t = np.maximum(1.0 - 0.5 * q, 0.0)
         if self.dim == 1:
-            return self._alpha(h) / (h * h) * (-3.0 * t * t)
-        return self._alpha(h) / (h * h) * (-5.0 * t**3)
+            return (-3.0 * self._alpha(h) / (h * h)) * (t * t)
+        return (-5.0 * self._alpha(h) / (h * h)) * (t * t * t)
 
     def f0(self, h):
         return (-3.0 if self.dim == 1 else -5.0) * self._alpha(h) / (h * h)

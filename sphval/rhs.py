@@ -3,8 +3,8 @@
     d U_a / dt   = g - eq. (11) + eq. (12) + eq. (13)   = eq. (14)  [+ artificial viscosity, optional]
     d rho_a / dt = eq. (10)  [+ delta-SPH density diffusion, optional]
 
-The continuity rate is evaluated by :func:`continuity_rate` on the pair geometry of the
-same pass but with the velocity the integrator passes in (see :mod:`sphval.simulation`).
+The density rate is evaluated by :func:`density_rate` on the pair geometry of the same pass
+but with the velocity the integrator passes in (see :mod:`sphval.simulation`).
 Wall particles are fixed: their density evolves (eq. (10)), their acceleration is not used.
 """
 
@@ -18,6 +18,7 @@ from .config import SimConfig
 from .eos import pressure_from_density
 from .equations import (
     PairGeometry,
+    PairWeights,
     artificial_viscosity_pair,
     continuity_pair,
     density_diffusion_pair,
@@ -39,38 +40,45 @@ from .turbulence import (
 
 @dataclass
 class Rates:
-    """Time derivatives and the by-products the time-step control and diagnostics use."""
+    """Accelerations and the by-products the time-step control and diagnostics use."""
 
     acceleration: list  # per dimension, (N,) (wall rows meaningless)
-    diffusion_rate: np.ndarray  # (N,) density-diffusion part of d rho/dt (zeros when off)
     pressure: np.ndarray  # (N,)
     nu_t_max: float
-    geometry: PairGeometry  # the pair geometry of this pass, reused by continuity_rate
+    geometry: PairGeometry  # the pair geometry of this pass, reused by density_rate
+    density: np.ndarray  # the density this pass used (for the density diffusion)
 
 
-def continuity_rate(pg: PairGeometry, velocity, mass, n: int) -> np.ndarray:
-    """Continuity, eq. (10): d rho_a/dt = sum_b m_b U_ab . grad_a W_ab."""
+def density_rate(cfg: SimConfig, rates: Rates, velocity, mass, n_fluid: int) -> np.ndarray:
+    """d rho/dt: continuity, eq. (10), sum_b m_b U_ab . grad_a W_ab, plus the optional
+    delta-SPH diffusion, on the pair geometry and density of the last force pass."""
+    pg = rates.geometry
+    n = len(rates.density)
     uij = [velocity[d][pg.i] - velocity[d][pg.j] for d in range(len(velocity))]
-    return scatter_symmetric(pg, mass, continuity_pair(pg, uij), n)
+    masses = PairWeights.of(pg, mass)
+    q = continuity_pair(pg, uij)
+    if cfg.density_diffusion != "delta-sph":
+        return scatter_symmetric(pg, masses, q, n)
+    rho = rates.density
+    psi = density_diffusion_pair(pg, rho, pg.j < n_fluid, cfg.delta, cfg.sound_speed, cfg.h)
+    volumes = PairWeights.of(pg, mass / rho)
+    # one scatter for both: continuity is symmetric in (a, b), diffusion antisymmetric
+    return (np.bincount(pg.i, masses.at_i * q + volumes.at_i * psi, n)
+            + np.bincount(pg.j, masses.at_j * q - volumes.at_j * psi, n))
 
 
 def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, mass,
                   n_fluid: int) -> Rates:
-    """Evaluate eqs. (10)-(15) (and the optional remedies) for all particles."""
+    """Evaluate the momentum equation (14) with EOS (15) for all particles."""
     dim = cfg.dim
     n = position.shape[1]
     h = cfg.h
     pg = pair_geometry(pairs.i, pairs.j, position, kernel, h)
     uij = [velocity[d][pg.i] - velocity[d][pg.j] for d in range(dim)]
     pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
+    masses = PairWeights.of(pg, mass)
 
-    # --- optional density diffusion (the continuity part is continuity_rate) -----------
-    diffusion = np.zeros(n)
-    if cfg.density_diffusion == "delta-sph":
-        psi = density_diffusion_pair(pg, density, pg.j < n_fluid, cfg.delta, cfg.sound_speed, h)
-        diffusion = scatter_antisymmetric(pg, mass / density, psi, n)
-
-    # --- momentum, eq. (14): pressure (11) and laminar viscosity (12) -----------------
+    # --- pressure (11) and laminar viscosity (12) ----------------------------------------
     radial = pressure_pair(pg, pressure / (density * density))  # factor of r_ab
     if cfg.artificial_viscosity > 0.0:
         radial = radial + artificial_viscosity_pair(pg, uij, density, cfg.artificial_viscosity,
@@ -81,7 +89,7 @@ def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, ma
     # --- Reynolds stress, eq. (13), from the closure (5)-(6) ---------------------------
     nu_t_max = 0.0
     if cfg.turbulence == "smagorinsky":
-        S = strain_rate(pg, uij, mass / density, n, dim)
+        S = strain_rate(pg, uij, PairWeights.of(pg, mass / density), n, dim)
         S2 = strain_rate_norm_squared(S, dim)
         S2[n_fluid:] = 0.0  # R is carried by fluid particles only
         nu_t = eddy_viscosity(S2, cfg.cs, h)
@@ -92,6 +100,6 @@ def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, ma
         pair_acc = [pair_acc[d] + turb[d] for d in range(dim)]
         nu_t_max = float(nu_t[:n_fluid].max(initial=0.0))
 
-    acceleration = [scatter_antisymmetric(pg, mass, pair_acc[d], n) for d in range(dim)]
+    acceleration = [scatter_antisymmetric(pg, masses, pair_acc[d], n) for d in range(dim)]
     acceleration[-1] -= cfg.gravity
-    return Rates(acceleration, diffusion, pressure, nu_t_max, pg)
+    return Rates(acceleration, pressure, nu_t_max, pg, density.copy())

@@ -33,7 +33,7 @@ from .diagnostics import sample
 from .geometry import initial_state, tank_geometry
 from .kernels import make_kernel
 from .neighbours import build_pairs, needs_rebuild
-from .rhs import compute_rates, continuity_rate
+from .rhs import compute_rates, density_rate
 from .walls import outside_count, reflect_obstacles, reflect_tank
 
 
@@ -182,7 +182,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         pos, vel, rho = state.position, state.velocity, state.density
         for d in range(cfg.dim):  # kick (fluid only: walls are fixed)
             vel[d][:nf] += half * rates.acceleration[d][:nf]
-        rho += dt * (continuity_rate(rates.geometry, vel, mass, n) + rates.diffusion_rate)
+        rho += dt * density_rate(cfg, rates, vel, mass, nf)
         for d in range(cfg.dim):  # drift
             pos[d][:nf] += dt * vel[d][:nf]
         reflections += reflect_tank(pos, vel, nf, geom)

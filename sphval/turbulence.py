@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .equations import PairGeometry, scatter_symmetric
+from .equations import PairGeometry, PairWeights, scatter_symmetric
 
 
 def tensor_components(dim: int) -> list[tuple[int, int]]:
@@ -30,7 +30,7 @@ def tensor_components(dim: int) -> list[tuple[int, int]]:
     return [(k, l) for k in range(dim) for l in range(k, dim)]
 
 
-def strain_rate(pg: PairGeometry, uij, volume, n: int, dim: int) -> dict:
+def strain_rate(pg: PairGeometry, uij, volume: PairWeights, n: int, dim: int) -> dict:
     """Mean strain-rate tensor S_kl at every particle from the difference-form gradient.
 
     Returns {(k, l): array (n,)} for k <= l.
@@ -78,12 +78,12 @@ def reynolds_stress_pair(pg: PairGeometry, R_over_rho: dict, dim: int) -> list:
 
     Scattered antisymmetrically with the masses it is (1/rho) div(rho R) at both ends.
     """
-    out = [np.zeros_like(pg.F) for _ in range(dim)]
+    out = [None] * dim
     for (k, l), R in R_over_rho.items():
         Rab = (R[pg.i] + R[pg.j]) * pg.F
-        out[k] += Rab * pg.rij[l]
-        if k != l:
-            out[l] += Rab * pg.rij[k]
+        terms = [(k, pg.rij[l])] + ([(l, pg.rij[k])] if k != l else [])
+        for row, r_comp in terms:
+            out[row] = Rab * r_comp if out[row] is None else out[row] + Rab * r_comp
     return out
 
 

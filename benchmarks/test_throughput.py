@@ -1,0 +1,29 @@
+"""Throughput benchmarks (pytest-benchmark): full time steps of dry-bed-1.
+
+Run with ``python -m pytest benchmarks/ --benchmark-only``; not part of the unit tests.
+The figure to compare with other codes is particle-steps/s (fluid + wall particles x
+steps / wall seconds), stored in each benchmark's ``extra_info``.
+"""
+
+import pytest
+
+from sphval.config import resolve
+from sphval.simulation import simulate
+
+CONFIGS = {
+    "default": {},
+    "paper-as-written": {"kernel": "double-cosine", "h_over_dx": 1.3, "density_diffusion": "none"},
+}
+
+
+@pytest.mark.parametrize("dx", [0.0025, 0.001], ids=["dx2.5mm", "dx1mm-paper"])
+@pytest.mark.parametrize("scheme", list(CONFIGS))
+def test_dry_bed_steps(benchmark, dx, scheme):
+    values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
+    values.update(CONFIGS[scheme])
+    cfg = resolve("dry-bed-1", values)
+    steps = 20
+    result = benchmark.pedantic(simulate, args=(cfg,), kwargs={"max_steps": steps}, rounds=3, iterations=1)
+    n = result.n_fluid + result.n_wall
+    benchmark.extra_info["n_particles"] = n
+    benchmark.extra_info["particle_steps_per_s"] = n * steps / benchmark.stats.stats.median

@@ -1,0 +1,170 @@
+"""``sphval check NAME``: a pass/fail validation gate over an experiment (``ci``).
+
+The experiment's runs are taken from the cache or run (see :mod:`sphval.sweep`); then
+
+1. no run failed and none had escaped particles (meta.json ``max_escaped == 0``);
+2. self-convergence: for resolutions ordered coarse to fine, the RMS ("discrete L2")
+   difference of Z(T) between successive resolutions, on a common T grid over
+   0 <= T <= ``t_max_T``, must decrease; the observed order
+   p = log(e_i / e_{i+1}) / log(dx_i / dx_{i+1}) is printed (log 2 for halving);
+3. the time-shifted RMS front error against Martin & Moyce Table 2 (``metrics.json``
+   summary ``front_rms_Z_shifted``: the default estimator after its best single time
+   shift) at the finest resolution is below ``max_front_rms_Z_shifted``.
+
+The thresholds live in the experiment file's ``[check]`` table.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .cache import COMPLETED, ResultStore
+from .config import ConfigError
+from .experiments import Experiment
+from .nondim import aspect_ratio_n2, front_position, martin_moyce_time
+
+DEFAULT_CHECK = {
+    "max_escaped": 0,
+    "t_max_T": 3.0,
+    "n_grid": 301,
+    "max_front_rms_Z_shifted": 0.10,
+    "require_decreasing": True,
+}
+
+
+def front_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
+    """T and Z of the default front estimator (x_front_m) of a run directory."""
+    cfg = json.loads((run_dir / "config.json").read_text())
+    ts = pd.read_csv(run_dir / "timeseries.csv")
+    a, H0, g = float(cfg["column_width"]), float(cfg["column_height"]), float(cfg["gravity"])
+    T = np.asarray(martin_moyce_time(ts["t_s"].to_numpy(float), a, aspect_ratio_n2(H0, a), g))
+    Z = np.asarray(front_position(ts["x_front_m"].to_numpy(float), a))
+    return T, Z
+
+
+def self_convergence(curves: list[tuple[np.ndarray, np.ndarray]], t_max: float = 3.0,
+                     n_grid: int = 301) -> tuple[np.ndarray, list[float]]:
+    """RMS differences of Z(T) between successive curves on a common T grid."""
+    t_hi = min([t_max] + [float(np.nanmax(T)) for T, _ in curves])
+    t_lo = max(float(np.nanmin(T)) for T, _ in curves)
+    if not t_hi > t_lo:
+        raise ValueError("the runs share no T range")
+    grid = np.linspace(t_lo, t_hi, n_grid)
+    Zs = []
+    for T, Z in curves:
+        ok = np.isfinite(T) & np.isfinite(Z)
+        Zs.append(np.interp(grid, T[ok], Z[ok]))
+    diffs = [float(np.sqrt(np.mean((Zs[i] - Zs[i + 1]) ** 2))) for i in range(len(Zs) - 1)]
+    return grid, diffs
+
+
+def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
+    """Evaluate the gate on the cached runs; returns (passed, printed table)."""
+    store = ResultStore(results)
+    th = {**DEFAULT_CHECK, **(experiment.check or {})}
+    runs = sorted(experiment.runs, key=lambda r: -r.cfg.dx)
+    lines = [f"check {experiment.name}: {len(runs)} runs (coarse to fine)"]
+    failures: list[str] = []
+    head = (f"{'label':<40} {'dx':>8} {'status':<9} {'escaped':>7} {'steps':>7} "
+            f"{'RMS dZ':>7} {'RMS dZ sh':>9} {'shift T':>8}")
+    lines += [head, "-" * len(head)]
+    summaries, curves = [], []
+    for r in runs:
+        d = store.run_dir(r.key)
+        status = store.status(r.key)
+        meta = _read(d / "meta.json")
+        summary = (_read(d / "metrics.json").get("summary") or {})
+        summaries.append(summary)
+        esc = meta.get("max_escaped")
+        lines.append(f"{r.label:<40} {r.cfg.dx:>8g} {status:<9} {_s(esc, 'd'):>7} "
+                     f"{_s(meta.get('n_steps'), 'd'):>7} {_s(summary.get('front_rms_Z')):>7} "
+                     f"{_s(summary.get('front_rms_Z_shifted')):>9} "
+                     f"{_s(summary.get('best_shift_T')):>8}")
+        if status != COMPLETED:
+            info = store.run_info(r.key)
+            failures.append(f"{r.label}: run {status}" + (f" ({info.get('reason')})"
+                                                           if info.get("reason") else ""))
+            continue
+        if esc is None or esc > th["max_escaped"]:
+            failures.append(f"{r.label}: {esc} escaped particles (allowed {th['max_escaped']})")
+        curves.append((r, front_curve(d)))
+
+    lines.append("")
+    lines.append(f"self-convergence of Z(T) (default estimator), RMS over "
+                 f"0 <= T <= {th['t_max_T']:g}:")
+    if len(curves) == len(runs) and len(runs) >= 3:
+        _, diffs = self_convergence([c for _, c in curves], th["t_max_T"], int(th["n_grid"]))
+        for i, e in enumerate(diffs):
+            a, b = curves[i][0], curves[i + 1][0]
+            lines.append(f"  e{i + 1} = |Z(dx={a.cfg.dx:g}) - Z(dx={b.cfg.dx:g})| = {e:.4f}")
+        for i in range(len(diffs) - 1):
+            e1, e2 = diffs[i], diffs[i + 1]
+            ratio = curves[i][0].cfg.dx / curves[i + 1][0].cfg.dx
+            p = math.log(e1 / e2) / math.log(ratio) if e1 > 0 and e2 > 0 else float("nan")
+            ok = e2 < e1
+            lines.append(f"  e{i + 1}/e{i + 2} = {e1 / e2 if e2 > 0 else float('inf'):.2f}, "
+                         f"observed order p = {p:.2f}  {'decreasing' if ok else 'NOT decreasing'}")
+            if th["require_decreasing"] and not ok:
+                failures.append(f"self-convergence: e{i + 2} = {e2:.4f} >= e{i + 1} = {e1:.4f}")
+    elif len(runs) < 3:
+        failures.append(f"self-convergence needs at least 3 resolutions, the experiment has {len(runs)}")
+    else:
+        lines.append("  (skipped: not every run completed)")
+
+    finest = summaries[-1] if summaries else {}
+    rms = finest.get("front_rms_Z_shifted")
+    limit = float(th["max_front_rms_Z_shifted"])
+    lines.append("")
+    lines.append(f"front vs {finest.get('reference', 'martin-moyce-table2')} at the finest "
+                 f"resolution (estimator {finest.get('estimator', '?')}, after the best time "
+                 f"shift {_s(finest.get('best_shift_T'))} in T): RMS dZ = {_s(rms)} "
+                 f"(limit {limit:g}; unshifted {_s(finest.get('front_rms_Z'))})")
+    if rms is None:
+        failures.append("no shifted front error at the finest resolution")
+    elif not rms < limit:
+        failures.append(f"shifted RMS front error {rms:.3f} >= {limit:g}")
+
+    lines.append("")
+    if failures:
+        lines.append("FAIL")
+        lines += [f"  - {f}" for f in failures]
+    else:
+        lines.append("PASS")
+    return not failures, "\n".join(lines)
+
+
+def run_check(name: str, results="results", jobs: int | None = None,
+              progress: bool | None = None) -> int:
+    from .experiments import load_experiment
+    from .sweep import run_sweep
+
+    exp = load_experiment(name)
+    unknown = set(exp.check) - set(DEFAULT_CHECK)
+    if unknown:
+        raise ConfigError(f"{name}: unknown [check] key {sorted(unknown)[0]!r}; allowed: "
+                          + ", ".join(DEFAULT_CHECK))
+    run_sweep(exp, results, jobs=jobs, progress=progress)
+    passed, text = evaluate(exp, results)
+    print(text)
+    return 0 if passed else 1
+
+
+def _read(path: Path) -> dict:
+    try:
+        return json.loads(Path(path).read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return {}
+
+
+def _s(v, spec: str = ".3f") -> str:
+    if v is None:
+        return "-"
+    try:
+        return format(v, spec)
+    except (TypeError, ValueError):
+        return str(v)

@@ -1,0 +1,261 @@
+"""Declarative experiments: a TOML file that expands into fully resolved runs.
+
+Format (every key optional except that the file must produce at least one run)::
+
+    name = "default"                 # defaults to the file's stem
+    description = "..."
+    [base]                           # SimConfig fields applied to every run
+    case = "dry-bed-1"
+    t_end = 0.25
+    [[groups]]                       # runs of all groups are concatenated
+    label = "resolution"
+    base = { cs = 0.12 }             # the group's own overrides (on top of [base])
+    product = { dx = [0.01, 0.005] } # cartesian product of the axes
+    zip = { kernel = ["a", "b"], h_over_dx = [1.3, 1.5] }  # zipped, crossed with product
+    [check]                          # thresholds read by `sphval check` (free-form table)
+
+Without ``[[groups]]`` the file may have top-level ``product`` / ``zip`` tables (one
+implicit group). Everything is validated before anything runs: an unknown key, an axis
+over a field that does not exist, an empty axis, zip axes of unequal length, and every
+value the solver rejects raise :class:`~sphval.config.ConfigError` with a one-line message.
+Identical runs (same cache key) produced by two groups are run once.
+"""
+
+from __future__ import annotations
+
+import itertools
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .config import FIELDS, ConfigError, SimConfig, resolve
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+EXPERIMENTS_DIR = Path(__file__).resolve().parent.parent / "experiments"
+
+TOP_LEVEL_KEYS = ("name", "description", "base", "groups", "product", "zip", "check")
+GROUP_KEYS = ("label", "description", "base", "product", "zip")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of an experiment."""
+
+    cfg: SimConfig
+    key: str  # cache key (sphval.cache.run_key)
+    label: str  # human-readable: the case and the swept parameters
+    group: str  # the group's label ("" for the implicit group)
+    params: dict = field(default_factory=dict)  # swept parameter -> value (config values)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    description: str
+    path: Path | None
+    runs: tuple  # of RunSpec, in file order, duplicates removed
+    check: dict = field(default_factory=dict)
+
+    @property
+    def swept(self) -> list[str]:
+        """Every parameter swept by some run, in first-seen order."""
+        out: list[str] = []
+        for r in self.runs:
+            for k in r.params:
+                if k not in out:
+                    out.append(k)
+        return out
+
+
+# ----------------------------------------------------------------------------- helpers
+def _fmt_value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, (tuple, list)):
+        return ",".join(_fmt_value(x) for x in v)
+    return str(v)
+
+
+def _check_table(where: str, value: Any) -> dict:
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: expected a table, got {type(value).__name__}")
+    return value
+
+
+def _check_fields(where: str, table: dict) -> None:
+    for key in table:
+        if key not in FIELDS:
+            raise ConfigError(f"{where}: unknown configuration key {key!r}; run `sphval list` "
+                              "for the allowed keys")
+
+
+def _axes(where: str, group: dict) -> tuple[dict, dict]:
+    product = _check_table(f"{where}.product", group.get("product", {}))
+    zipped = _check_table(f"{where}.zip", group.get("zip", {}))
+    for kind, axes in (("product", product), ("zip", zipped)):
+        for key, values in axes.items():
+            if key not in FIELDS:
+                raise ConfigError(f"{where}.{kind}: axis over unknown configuration key {key!r}; "
+                                  "run `sphval list` for the allowed keys")
+            if not isinstance(values, list):
+                raise ConfigError(f"{where}.{kind}.{key}: an axis must be a list of values, "
+                                  f"got {values!r}")
+            if not values:
+                raise ConfigError(f"{where}.{kind}.{key}: empty axis")
+    both = set(product) & set(zipped)
+    if both:
+        raise ConfigError(f"{where}: {sorted(both)[0]!r} is both a product and a zip axis")
+    lengths = {key: len(v) for key, v in zipped.items()}
+    if len(set(lengths.values())) > 1:
+        desc = ", ".join(f"{k} has {n}" for k, n in lengths.items())
+        raise ConfigError(f"{where}.zip: zip axes must have equal lengths ({desc})")
+    return product, zipped
+
+
+def _expand(product: dict, zipped: dict) -> list[dict]:
+    """The list of axis assignments: product axes crossed with the zipped rows."""
+    p_keys = list(product)
+    p_rows = [dict(zip(p_keys, combo)) for combo in itertools.product(*product.values())]
+    if zipped:
+        z_keys = list(zipped)
+        z_rows = [dict(zip(z_keys, row)) for row in zip(*zipped.values())]
+    else:
+        z_rows = [{}]
+    return [{**p, **z} for p in p_rows for z in z_rows]
+
+
+# ----------------------------------------------------------------------------- parsing
+def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experiment:
+    """Validate a parsed TOML document and expand it into resolved runs."""
+    from .cache import run_key
+
+    where = name
+    data = _check_table(where, data)
+    for key in data:
+        if key not in TOP_LEVEL_KEYS:
+            raise ConfigError(f"{where}: unknown top-level key {key!r}; allowed: "
+                              + ", ".join(TOP_LEVEL_KEYS))
+    exp_name = data.get("name", name)
+    if not isinstance(exp_name, str) or not exp_name.strip():
+        raise ConfigError(f"{where}: 'name' must be a non-empty string")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError(f"{where}: 'description' must be a string")
+    base = _check_table(f"{where}.base", data.get("base", {}))
+    _check_fields(f"{where}.base", base)
+    check = _check_table(f"{where}.check", data.get("check", {}))
+
+    if "groups" in data:
+        if "product" in data or "zip" in data:
+            raise ConfigError(f"{where}: use either [[groups]] or top-level product/zip, not both")
+        groups = data["groups"]
+        if not isinstance(groups, list) or not groups:
+            raise ConfigError(f"{where}.groups: expected a non-empty array of tables")
+    else:
+        groups = [{"product": data.get("product", {}), "zip": data.get("zip", {})}]
+
+    # expand every group into (group label, overrides, swept keys)
+    raw: list[tuple[str, dict, list]] = []
+    for i, group in enumerate(groups):
+        gwhere = f"{where}.groups[{i}]" if "groups" in data else where
+        group = _check_table(gwhere, group)
+        for key in group:
+            if key not in GROUP_KEYS:
+                raise ConfigError(f"{gwhere}: unknown group key {key!r}; allowed: "
+                                  + ", ".join(GROUP_KEYS))
+        glabel = group.get("label", "" if "groups" not in data else f"group{i + 1}")
+        if not isinstance(glabel, str):
+            raise ConfigError(f"{gwhere}: 'label' must be a string")
+        gwhere = f"{where}[{glabel}]" if glabel else where
+        gbase = _check_table(f"{gwhere}.base", group.get("base", {}))
+        _check_fields(f"{gwhere}.base", gbase)
+        product, zipped = _axes(gwhere, group)
+        axis_keys = list(product) + list(zipped)
+        for assignment in _expand(product, zipped):
+            raw.append((glabel, {**base, **gbase, **assignment}, axis_keys, gwhere))
+
+    # resolve every run (ConfigError from the solver's validation names the run)
+    resolved = []
+    for glabel, values, axis_keys, gwhere in raw:
+        values = dict(values)
+        case = values.pop("case", FIELDS["case"].default)
+        try:
+            cfg = resolve(str(case), values)
+        except ConfigError as exc:
+            shown = " ".join(f"{k}={_fmt_value(values.get(k, case if k == 'case' else None))}"
+                             for k in axis_keys)
+            raise ConfigError(f"{gwhere}: run {case} {shown}".rstrip() + f": {exc}") from None
+        resolved.append((glabel, cfg, axis_keys))
+    if not resolved:
+        raise ConfigError(f"{where}: the experiment has no runs")
+
+    # parameters in the label: the axes of the run's group plus every field that differs
+    # between runs of the experiment (e.g. a group's own base override)
+    dicts = [cfg.to_dict() for _, cfg, _ in resolved]
+    candidates: list[str] = []
+    for _, _, axis_keys in resolved:
+        for k in axis_keys:
+            if k not in candidates:
+                candidates.append(k)
+    for glabel, values, axis_keys, _ in raw:
+        for k in values:
+            if k not in candidates:
+                candidates.append(k)
+    varying = [k for k in candidates
+               if k != "case" and len({repr(d[k]) for d in dicts}) > 1]
+
+    runs: list[RunSpec] = []
+    seen: set[str] = set()
+    for (glabel, cfg, axis_keys), d in zip(resolved, dicts):
+        keys = [k for k in candidates if k != "case" and (k in axis_keys or k in varying)]
+        params = {k: d[k] for k in keys}
+        if "case" in axis_keys:
+            params = {"case": cfg.case, **params}
+        label = " ".join([cfg.case] + [f"{k}={_fmt_value(v)}" for k, v in params.items()
+                                       if k != "case"])
+        key = run_key(cfg)
+        if key in seen:
+            continue
+        seen.add(key)
+        runs.append(RunSpec(cfg=cfg, key=key, label=label, group=glabel, params=params))
+    return Experiment(name=exp_name, description=description.strip(), path=path,
+                      runs=tuple(runs), check=dict(check))
+
+
+def available_experiments() -> list[str]:
+    if not EXPERIMENTS_DIR.is_dir():
+        return []
+    return sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml"))
+
+
+def find_experiment(name_or_path) -> Path:
+    """``experiments/NAME.toml`` in the repository, or a path to a TOML file."""
+    text = str(name_or_path)
+    p = Path(text)
+    if p.suffix == ".toml" or "/" in text or p.is_file():
+        if not p.is_file():
+            raise ConfigError(f"experiment file not found: {p}")
+        return p
+    candidate = EXPERIMENTS_DIR / f"{text}.toml"
+    if not candidate.is_file():
+        names = ", ".join(available_experiments()) or "none"
+        raise ConfigError(f"unknown experiment {text!r}; available: {names} (or give a .toml path)")
+    return candidate
+
+
+def load_experiment(name_or_path) -> Experiment:
+    """Load, validate and expand an experiment; raises ConfigError for any bad input."""
+    path = find_experiment(name_or_path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML ({exc})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    return parse_experiment(data, path.stem, path)

@@ -1,0 +1,119 @@
+"""The harness commands of the CLI: ``sweep``, ``check`` and ``report``.
+
+``sphval.cli`` calls :func:`add_commands` when this module is present. Every command
+function returns an exit status; a :class:`~sphval.config.ConfigError` raised before
+anything runs becomes a one-line error and exit status 2 in ``sphval.cli.main``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+DEFAULT_RESULTS = "results"
+DEFAULT_REPORTS = "reports"
+
+
+def _positive_int(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _report_out(name: str, out) -> Path:
+    return Path(out) if out else Path(DEFAULT_REPORTS) / name
+
+
+def cmd_sweep(args) -> int:
+    from .experiments import load_experiment
+    from .sweep import build_report_if_available, format_plan, plan, run_sweep
+    from .cache import ResultStore
+
+    exp = load_experiment(args.experiment)  # ConfigError -> exit 2, nothing written
+    if args.force and args.retry_failed:
+        from .cli import UsageError
+
+        raise UsageError("--force already reruns failed runs; give one of --force, --retry-failed")
+    jobs = args.jobs
+    if args.dry_run:
+        import os
+
+        planned = plan(exp, ResultStore(args.results), force=args.force,
+                       retry_failed=args.retry_failed)
+        print(format_plan(exp, planned, jobs or os.cpu_count() or 1))
+        return 0
+    if args.scheduler:
+        try:  # fail before anything is written if dask is missing
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            from .config import ConfigError
+
+            raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
+    counts = run_sweep(exp, args.results, jobs=jobs, scheduler=args.scheduler, force=args.force,
+                       retry_failed=args.retry_failed)
+    print(f"sweep {exp.name}: {len(exp.runs)} runs - {counts['cached']} cached, "
+          f"{counts['completed']} completed, {counts['failed']} failed -> "
+          f"{Path(args.results) / 'index.csv'}")
+    if not args.no_report:
+        try:
+            path = build_report_if_available(exp.name, args.results, _report_out(exp.name, None))
+        except Exception as exc:  # the results are cached; a report problem is reported
+            print(f"report: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return 1
+        if path is not None:
+            print(f"report: {path}")
+    return 1 if counts["failed"] else 0
+
+
+def cmd_check(args) -> int:
+    from .check import run_check
+
+    return run_check(args.experiment, args.results, jobs=args.jobs)
+
+
+def cmd_report(args) -> int:
+    try:
+        from .report import build_report
+    except ImportError as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"sphval: error: the report module (sphval.report) is not available: {msg}",
+              file=sys.stderr)
+        return 2
+    path = build_report(args.experiment, args.results, _report_out(args.experiment, args.out))
+    print(path)
+    return 0
+
+
+def add_commands(subparsers) -> None:
+    s = subparsers.add_parser("sweep", help="run an experiment's runs into the result cache")
+    s.add_argument("experiment", metavar="NAME_OR_PATH",
+                   help="experiments/NAME.toml or a path to an experiment file")
+    s.add_argument("--results", default=DEFAULT_RESULTS, help="results folder (default: results)")
+    s.add_argument("--jobs", type=_positive_int, default=None,
+                   help="local worker processes (default: the number of CPUs)")
+    s.add_argument("--scheduler", metavar="ADDR",
+                   help="run on a Dask cluster (e.g. tcp://host:8786); needs sphval[dask]")
+    s.add_argument("--dry-run", action="store_true",
+                   help="list every run with its label, key, state and estimated cost")
+    s.add_argument("--force", action="store_true", help="rerun every run, cached or not")
+    s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed")
+    s.add_argument("--no-report", action="store_true", help="do not build the report at the end")
+    s.set_defaults(func=cmd_sweep)
+
+    c = subparsers.add_parser("check", help="run (or reuse) an experiment and apply its pass/fail gate")
+    c.add_argument("experiment", metavar="NAME", help="experiment with a [check] table, e.g. ci")
+    c.add_argument("--results", default=DEFAULT_RESULTS)
+    c.add_argument("--jobs", type=_positive_int, default=None)
+    c.set_defaults(func=cmd_check)
+
+    r = subparsers.add_parser("report", help="build the report of a swept experiment")
+    r.add_argument("experiment", metavar="NAME")
+    r.add_argument("--results", default=DEFAULT_RESULTS)
+    r.add_argument("--out", help="output folder (default: reports/NAME)")
+    r.set_defaults(func=cmd_report)

@@ -1,0 +1,272 @@
+"""Reading the sweep cache: which runs belong to an experiment, and their files.
+
+The cache is ``RESULTS/runs/<key>/``; a run directory counts only once it holds the
+marker file ``COMPLETE`` (content ``completed`` or ``failed``).  ``run.json`` names the
+experiments a run belongs to, its label, status, failure reason and swept parameters.
+Nothing here runs a simulation or writes into the cache.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..nondim import (
+    G_DEFAULT,
+    aspect_ratio_n2,
+    front_position,
+    height_time,
+    martin_moyce_time,
+    residual_height,
+)
+from ..reference import PRIMARY_FRONT_REFERENCE, ReferenceMismatchError, check_conventions, load_reference
+
+__all__ = ["Run", "scan_runs", "sweep_axes", "sort_key", "fmt_value", "params_label"]
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def fmt_value(v: Any) -> str:
+    """A parameter value as short, stable text (``0.01``, ``wendland-c2``)."""
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return format(v, ".4g")
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
+    return str(v)
+
+
+def _sortable(v: Any) -> tuple:
+    if v is None:
+        return (0, 0.0, "")
+    if isinstance(v, bool):
+        return (1, float(v), "")
+    if isinstance(v, (int, float)):
+        f = float(v)
+        return (1, f if math.isfinite(f) else math.inf, "")
+    return (2, 0.0, json.dumps(v, sort_keys=True, default=str))
+
+
+def params_label(params: dict, axes: list[str] | None = None) -> str:
+    keys = axes if axes is not None else sorted(params)
+    return ", ".join(f"{k}={fmt_value(params.get(k))}" for k in keys if k in params)
+
+
+@dataclass
+class Run:
+    """One cached run (completed or failed)."""
+
+    key: str
+    label: str
+    status: str
+    reason: str | None
+    params: dict
+    experiments: list
+    path: Path
+    config: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+    metrics: dict | None = None
+    _ts: pd.DataFrame | None = None
+    _ts_error: str | None = None
+
+    # -- basic properties ------------------------------------------------------------
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+    @property
+    def case(self) -> str:
+        return str(self.config.get("case") or self.meta.get("case") or self.params.get("case") or "?")
+
+    def param(self, name: str) -> Any:
+        if name in self.params:
+            return self.params[name]
+        return self.config.get(name)
+
+    @property
+    def a(self) -> float:
+        return float(self.config["column_width"])
+
+    @property
+    def H0(self) -> float:
+        return float(self.config["column_height"])
+
+    @property
+    def g(self) -> float:
+        return float(self.config.get("gravity", G_DEFAULT))
+
+    @property
+    def h1(self) -> float:
+        return float(self.config.get("downstream_depth", 0.0) or 0.0)
+
+    @property
+    def n2(self) -> float:
+        return aspect_ratio_n2(self.H0, self.a)
+
+    @property
+    def dx(self) -> float | None:
+        v = self.config.get("dx")
+        return None if v is None else float(v)
+
+    @property
+    def default_estimator(self) -> str:
+        m = self.metrics or {}
+        return str(m.get("default_estimator") or self.config.get("front_estimator")
+                   or self.meta.get("front_estimator") or "main_body")
+
+    def matches_martin_moyce(self) -> bool:
+        """True when the run's n^2 matches the Martin & Moyce series (n^2 = 2)."""
+        try:
+            check_conventions(load_reference(PRIMARY_FRONT_REFERENCE), self.n2)
+        except (ReferenceMismatchError, KeyError, ValueError, FileNotFoundError):
+            return False
+        return True
+
+    # -- time series -------------------------------------------------------------------
+    def timeseries(self) -> pd.DataFrame | None:
+        if self._ts is None and self._ts_error is None:
+            p = self.path / "timeseries.csv"
+            try:
+                ts = pd.read_csv(p)
+                if "t_s" not in ts.columns:
+                    raise ValueError("no t_s column")
+                self._ts = ts
+            except (OSError, ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+                self._ts_error = f"timeseries.csv unreadable: {exc}"
+        return self._ts
+
+    def column(self, name: str) -> np.ndarray | None:
+        ts = self.timeseries()
+        if ts is None or name not in ts.columns:
+            return None
+        return ts[name].to_numpy(dtype=float)
+
+    def t(self) -> np.ndarray | None:
+        return self.column("t_s")
+
+    def front_xz(self, estimator: str | None = None):
+        """(T, Z) of the front by ``estimator`` (default: the run's default estimator)."""
+        t = self.t()
+        if t is None:
+            return None
+        col = f"x_front_{estimator}_m" if estimator else "x_front_m"
+        x = self.column(col)
+        if x is None and estimator is None:
+            x = self.column(f"x_front_{self.default_estimator}_m")
+        if x is None:
+            return None
+        return martin_moyce_time(t, self.a, self.n2, self.g), front_position(x, self.a)
+
+    def height_tau_h(self):
+        t, eta = self.t(), self.column("column_height_m")
+        if t is None or eta is None:
+            return None
+        return height_time(t, self.a, self.g), residual_height(eta, self.H0)
+
+    def snapshot_paths(self) -> list[Path]:
+        d = self.path / "snapshots"
+        return sorted(d.glob("snapshot_*.npz")) if d.is_dir() else []
+
+
+def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
+    """(completed runs, failed runs, number of unfinished dirs) of experiment ``name``.
+
+    A completed run whose files cannot be read is moved to the failed list with the reason.
+    """
+    runs_dir = Path(results_dir) / "runs"
+    completed: list[Run] = []
+    failed: list[Run] = []
+    unfinished = 0
+    if not runs_dir.is_dir():
+        return completed, failed, unfinished
+    for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
+        rj = _read_json(d / "run.json")
+        if rj is None:
+            continue
+        exps = rj.get("experiments") or []
+        if isinstance(exps, str):
+            exps = [exps]
+        if name not in exps:
+            continue
+        marker = d / "COMPLETE"
+        if not marker.is_file():
+            unfinished += 1
+            continue
+        try:
+            mark = marker.read_text(encoding="utf-8").strip()
+        except OSError:
+            mark = ""
+        status = str(rj.get("status") or mark or "failed")
+        if mark == "failed":
+            status = "failed"
+        params = rj.get("params") if isinstance(rj.get("params"), dict) else {}
+        run = Run(
+            key=str(rj.get("key") or d.name),
+            label=str(rj.get("label") or params_label(params) or d.name),
+            status=status,
+            reason=rj.get("reason"),
+            params=dict(params),
+            experiments=list(exps),
+            path=d,
+            config=_read_json(d / "config.json") or {},
+            meta=_read_json(d / "meta.json") or {},
+            metrics=_read_json(d / "metrics.json"),
+        )
+        if run.reason is None and run.meta.get("reason"):
+            run.reason = str(run.meta["reason"])
+        if run.completed:
+            problem = None
+            if not run.config:
+                problem = "config.json missing or unreadable"
+            elif run.timeseries() is None:
+                problem = run._ts_error or "timeseries.csv missing"
+            else:
+                try:
+                    run.n2  # noqa: B018 - validates the geometry
+                except (KeyError, ValueError, TypeError) as exc:
+                    problem = f"bad geometry in config.json: {exc}"
+            if problem:
+                run.status = "failed"
+                run.reason = f"cached as completed but {problem}"
+        (completed if run.completed else failed).append(run)
+    return completed, failed, unfinished
+
+
+def sweep_axes(runs: list[Run]) -> list[str]:
+    """Swept parameters that take more than one value among ``runs``.
+
+    From ``run.json`` params; without params, the config fields that differ.  Order:
+    ``case`` first, then alphabetical, ``dx`` last (it is the colour axis of the plots).
+    """
+    keys = sorted({k for r in runs for k in r.params})
+    if not keys:
+        keys = sorted({k for r in runs for k in r.config if k != "snapshot_times"})
+    axes = []
+    for k in keys:
+        vals = {json.dumps(r.param(k), sort_keys=True, default=str) for r in runs}
+        if len(vals) > 1:
+            axes.append(k)
+    axes.sort(key=lambda k: (k != "case", k == "dx", k))
+    return axes
+
+
+def sort_key(run: Run, axes: list[str]) -> tuple:
+    return (run.case, tuple(_sortable(run.param(a)) for a in axes), run.label, run.key)
+
+
+def value_sort_key(v: Any) -> tuple:
+    return _sortable(v)
