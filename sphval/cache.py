@@ -170,15 +170,26 @@ class ResultStore:
         write_text_atomic(final / MARKER, status + "\n")
         return final
 
-    def add_experiment(self, key: str, experiment: str) -> None:
-        """Record that a finished run also belongs to ``experiment`` (in run.json)."""
+    def add_experiment(self, key: str, experiment: str, label: str | None = None,
+                       params: dict | None = None, group: str | None = None) -> None:
+        """Record that a finished run also belongs to ``experiment`` (in run.json).
+
+        ``label``/``params``/``group`` stay those of the experiment that ran it; each
+        experiment's own are kept under ``by_experiment``.
+        """
         info = self.run_info(key)
         if not info:
             return
         names = list(info.get("experiments") or [])
-        if experiment not in names:
-            names.append(experiment)
+        by = dict(info.get("by_experiment") or {})
+        entry = {"label": label, "params": params or {}, "group": group}
+        if experiment not in names or (label is not None and by.get(experiment) != entry):
+            if experiment not in names:
+                names.append(experiment)
             info["experiments"] = names
+            if label is not None:
+                by[experiment] = entry
+                info["by_experiment"] = by
             write_text_atomic(self.run_dir(key) / "run.json",
                               json.dumps(info, indent=2, sort_keys=True) + "\n")
 

@@ -24,7 +24,6 @@ import numpy as np
 import pandas as pd
 
 from .cache import COMPLETED, ResultStore
-from .config import ConfigError
 from .experiments import Experiment
 from .nondim import aspect_ratio_n2, front_position, martin_moyce_time
 
@@ -143,11 +142,7 @@ def run_check(name: str, results="results", jobs: int | None = None,
     from .experiments import load_experiment
     from .sweep import run_sweep
 
-    exp = load_experiment(name)
-    unknown = set(exp.check) - set(DEFAULT_CHECK)
-    if unknown:
-        raise ConfigError(f"{name}: unknown [check] key {sorted(unknown)[0]!r}; allowed: "
-                          + ", ".join(DEFAULT_CHECK))
+    exp = load_experiment(name)  # validates the [check] table too
     run_sweep(exp, results, jobs=jobs, progress=progress)
     passed, text = evaluate(exp, results)
     print(text)

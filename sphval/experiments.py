@@ -40,6 +40,9 @@ EXPERIMENTS_DIR = Path(__file__).resolve().parent.parent / "experiments"
 
 TOP_LEVEL_KEYS = ("name", "description", "base", "groups", "product", "zip", "check")
 GROUP_KEYS = ("label", "description", "base", "product", "zip")
+# [check] keys read by sphval.check (value types)
+CHECK_KEYS = {"max_escaped": int, "t_max_T": float, "n_grid": int,
+              "max_front_rms_Z_shifted": float, "require_decreasing": bool}
 
 
 @dataclass(frozen=True)
@@ -149,6 +152,15 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     base = _check_table(f"{where}.base", data.get("base", {}))
     _check_fields(f"{where}.base", base)
     check = _check_table(f"{where}.check", data.get("check", {}))
+    for key, value in check.items():
+        if key not in CHECK_KEYS:
+            raise ConfigError(f"{where}.check: unknown key {key!r}; allowed: " + ", ".join(CHECK_KEYS))
+        want = CHECK_KEYS[key]
+        ok = isinstance(value, bool) if want is bool else (
+            isinstance(value, (int, float)) and not isinstance(value, bool)
+            and (want is float or float(value).is_integer()))
+        if not ok:
+            raise ConfigError(f"{where}.check.{key}={value!r} is not a valid {want.__name__}")
 
     if "groups" in data:
         if "product" in data or "zip" in data:

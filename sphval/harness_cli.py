@@ -26,8 +26,9 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _report_out(name: str, out) -> Path:
-    return Path(out) if out else Path(DEFAULT_REPORTS) / name
+def _report_out(out) -> Path:
+    """The reports folder; build_report writes OUT/NAME/index.html."""
+    return Path(out) if out else Path(DEFAULT_REPORTS)
 
 
 def cmd_sweep(args) -> int:
@@ -62,7 +63,7 @@ def cmd_sweep(args) -> int:
           f"{Path(args.results) / 'index.csv'}")
     if not args.no_report:
         try:
-            path = build_report_if_available(exp.name, args.results, _report_out(exp.name, None))
+            path = build_report_if_available(exp.name, args.results, _report_out(None))
         except Exception as exc:  # the results are cached; a report problem is reported
             print(f"report: {type(exc).__name__}: {exc}", file=sys.stderr)
             return 1
@@ -85,7 +86,7 @@ def cmd_report(args) -> int:
         print(f"sphval: error: the report module (sphval.report) is not available: {msg}",
               file=sys.stderr)
         return 2
-    path = build_report(args.experiment, args.results, _report_out(args.experiment, args.out))
+    path = build_report(args.experiment, args.results, _report_out(args.out))
     print(path)
     return 0
 
@@ -115,5 +116,5 @@ def add_commands(subparsers) -> None:
     r = subparsers.add_parser("report", help="build the report of a swept experiment")
     r.add_argument("experiment", metavar="NAME")
     r.add_argument("--results", default=DEFAULT_RESULTS)
-    r.add_argument("--out", help="output folder (default: reports/NAME)")
+    r.add_argument("--out", help="reports folder: writes OUT/NAME/index.html (default: reports)")
     r.set_defaults(func=cmd_report)

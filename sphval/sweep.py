@@ -200,7 +200,7 @@ def dask_client(address: str):
     except ImportError:
         raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
     try:
-        return Client(address, timeout="20s")
+        return Client(address, timeout="10s")
     except (OSError, TimeoutError) as exc:
         raise ConfigError(f"cannot connect to the Dask scheduler at {address!r}: {exc}") from None
 
@@ -227,11 +227,16 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
     from .compare import compare_run
 
     run = p.run
+    old = store.run_info(run.key)  # a rerun keeps the run's other experiments
+    names = [n for n in (old.get("experiments") or []) if n != experiment.name]
+    by = {n: v for n, v in (old.get("by_experiment") or {}).items() if n in names}
+    by[experiment.name] = {"label": run.label, "params": run.params, "group": run.group}
     info = {
         "label": run.label,
         "group": run.group,
-        "experiments": [experiment.name],
+        "experiments": names + [experiment.name],
         "params": run.params,
+        "by_experiment": by,
         "status": result["status"],
         "reason": result["reason"],
         "host": result.get("host"),
@@ -256,11 +261,15 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
     jobs = jobs or os.cpu_count() or 1
     planned = plan(experiment, store, force=force, retry_failed=retry_failed)
     todo = sorted([p for p in planned if p.todo], key=lambda p: -p.est.particle_steps)
+    client = pool = None
+    if scheduler and todo:
+        client = dask_client(scheduler)  # a bad address fails before anything is written
     store.root.mkdir(parents=True, exist_ok=True)
     store.write_manifest(experiment)
     for p in planned:
         if not p.todo:
-            store.add_experiment(p.run.key, experiment.name)
+            store.add_experiment(p.run.key, experiment.name, p.run.label, p.run.params,
+                                 p.run.group)
     counts = {"cached": len(planned) - len(todo), COMPLETED: 0, FAILED: 0}
     if not todo:
         store.write_index()
@@ -268,10 +277,8 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
 
     prog = SweepProgress(experiment.name, todo, jobs if not scheduler else len(todo),
                          enabled=progress)
-    client = pool = None
     try:
-        if scheduler:
-            client = dask_client(scheduler)
+        if client is not None:
             submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label,  # noqa: E731
                                              key=f"sphval-{p.run.key}-{os.getpid()}", pure=False)
         elif jobs > 1 and len(todo) > 1:

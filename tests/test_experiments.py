@@ -94,6 +94,8 @@ t_end = 0.01
     ('product = { dx = [0.01] }\n[[groups]]\nlabel = "g"\n', "either"),
     ('product = { dx = [0.01], cs = [0.1] }\nzip = { dx = [0.01] }\n', "both a product and a zip"),
     ('groups = []\n', "non-empty"),
+    ('[check]\nnope = 1\n', "unknown key 'nope'"),
+    ('[check]\nmax_front_rms_Z_shifted = "x"\n', "not a valid float"),
     ('this is not toml', "invalid TOML"),
 ])
 def test_bad_input_raises_config_error(tmp_path, text, match):

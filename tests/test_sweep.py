@@ -1,0 +1,146 @@
+"""Sweeps through the CLI: local processes, reruns, bad input, dry run, Dask."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from sphval.cache import MARKER, ResultStore
+from sphval.cli import main
+from sphval.experiments import load_experiment
+from sphval.sweep import estimate, run_sweep
+
+TINY = """
+name = "tiny"
+description = "two tiny dry-bed runs"
+product = { dx = [0.01], cs = [0.0, 0.12] }
+[base]
+case = "dry-bed-1"
+t_end = 0.01
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    p = tmp_path / "tiny.toml"
+    p.write_text(TINY)
+    return p
+
+
+def _timeseries(results):
+    store = ResultStore(results)
+    return {k: (store.run_dir(k) / "timeseries.csv").read_bytes() for k in store.finished_keys()}
+
+
+def test_sweep_two_jobs_then_rerun_does_nothing(tiny, tmp_path, capsys):
+    results = tmp_path / "res"
+    args = ["sweep", str(tiny), "--results", str(results), "--jobs", "2", "--no-report"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "0 cached, 2 completed, 0 failed" in out
+    store = ResultStore(results)
+    keys = store.finished_keys()
+    assert len(keys) == 2
+    for k in keys:
+        d = store.run_dir(k)
+        for name in ("config.json", "meta.json", "timeseries.csv", "metrics.json", "run.json", MARKER):
+            assert (d / name).is_file(), name
+    assert (results / "experiments" / "tiny.json").is_file()
+    index = pd.read_csv(results / "index.csv")
+    assert sorted(index["label"]) == ["dry-bed-1 dx=0.01 cs=0", "dry-bed-1 dx=0.01 cs=0.12"]
+    stamps = {k: (store.run_dir(k) / MARKER).stat().st_mtime_ns for k in keys}
+    assert main(args) == 0
+    assert "2 cached, 0 completed" in capsys.readouterr().out
+    assert {k: (store.run_dir(k) / MARKER).stat().st_mtime_ns for k in keys} == stamps
+    # --force reruns everything, with bit-identical results
+    before = _timeseries(results)
+    assert main(args + ["--force", "--jobs", "1"]) == 0
+    assert "0 cached, 2 completed" in capsys.readouterr().out
+    assert _timeseries(results) == before
+
+
+def test_dry_run_lists_runs_and_writes_nothing(tiny, tmp_path, capsys):
+    results = tmp_path / "res"
+    assert main(["sweep", str(tiny), "--results", str(results), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    exp = load_experiment(tiny)
+    for r in exp.runs:
+        assert r.label in out and r.key in out
+    assert "pending" in out and "particle-steps" in out
+    assert not results.exists()
+
+
+def test_estimate_is_close_to_the_measured_cost(tmp_path):
+    exp = load_experiment("ci")
+    est = estimate(exp.runs[0].cfg)
+    assert est.n_fluid == 200 and est.n_wall > 0
+    assert 2000 < est.steps < 4000  # measured 2671 steps at dx = 0.01 to t = 0.22 s
+
+
+@pytest.mark.parametrize("text", [
+    'nonsense = 1\n',
+    'product = { dx = [0.01, 0.005] }\nzip = { cs = [0.1], kernel = ["gaussian", "wendland-c2"] }\n',
+    'product = { cs = [5.0] }\n[base]\ndx = 0.01\n',
+    'product = { nope = [1] }\n',
+])
+def test_bad_experiment_exits_2_and_writes_nothing(tmp_path, capsys, text):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    results = tmp_path / "res"
+    assert main(["sweep", str(p), "--results", str(results), "--no-report"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sphval: error:") and err.count("\n") == 1
+    assert not results.exists()
+
+
+def test_unknown_experiment_name_exits_2(tmp_path, capsys):
+    assert main(["sweep", "no-such-experiment", "--results", str(tmp_path / "r")]) == 2
+    assert "unknown experiment" in capsys.readouterr().err
+    assert main(["check", "no-such-experiment", "--results", str(tmp_path / "r")]) == 2
+    assert not (tmp_path / "r").exists()
+
+
+def test_dask_gives_bit_identical_results(tiny, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    exp = load_experiment(tiny)
+    local = tmp_path / "local"
+    run_sweep(exp, local, jobs=1, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        remote = tmp_path / "dask"
+        counts = run_sweep(exp, remote, scheduler=cluster.scheduler_address, progress=False)
+    assert counts["completed"] == 2
+    a, b = _timeseries(local), _timeseries(remote)
+    assert len(a) == 2 and a == b
+
+
+def test_self_convergence_on_synthetic_curves():
+    import numpy as np
+
+    from sphval.check import self_convergence
+
+    T = np.linspace(0, 3.5, 200)
+    exact = 1 + T**2 / 4
+    curves = [(T, exact + 0.08 * np.sin(T)), (T, exact + 0.04 * np.sin(T)),
+              (T, exact + 0.02 * np.sin(T))]
+    grid, diffs = self_convergence(curves, t_max=3.0)
+    assert grid[-1] == 3.0
+    assert diffs[0] == pytest.approx(2 * diffs[1])
+
+
+def test_check_command_prints_a_table(tmp_path, capsys, monkeypatch):
+    import sphval.experiments as E
+
+    exp_dir = tmp_path / "experiments"
+    exp_dir.mkdir()
+    (exp_dir / "mini.toml").write_text(
+        'product = { dx = [0.02, 0.01, 0.005] }\n[base]\ncase = "dry-bed-1"\nt_end = 0.02\n'
+        'sample_interval = 0.001\n[check]\nmax_front_rms_Z_shifted = 0.5\nt_max_T = 3.0\n')
+    monkeypatch.setattr(E, "EXPERIMENTS_DIR", exp_dir)
+    rc = main(["check", "mini", "--results", str(tmp_path / "res"), "--jobs", "1"])
+    out = capsys.readouterr().out
+    assert "self-convergence" in out and "observed order p" in out
+    assert ("PASS" in out) == (rc == 0) and rc in (0, 1)
+    (exp_dir / "bad.toml").write_text('[base]\ndx = 0.01\n[check]\nnope = 1\n')
+    assert main(["check", "bad", "--results", str(tmp_path / "res2")]) == 2
+    assert not (tmp_path / "res2").exists()
