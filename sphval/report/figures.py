@@ -97,6 +97,8 @@ class FigureWriter:
         svg = self.dir / f"{stem}.svg"
         with plt.rc_context(RC):
             fig.savefig(png, dpi=self.dpi, metadata={"Software": None})
+            # the layout is done: keep it for the vector copy instead of solving it again
+            fig.set_layout_engine("none")
             fig.savefig(svg, metadata={"Date": None, "Creator": None})
         plt.close(fig)
         rel = lambda p: p.relative_to(self.report_dir).as_posix()  # noqa: E731
@@ -159,6 +161,20 @@ def _exact_Z(T, run: Run):
     if tank is not None:
         x = np.where(x <= float(tank), x, np.nan)
     return front_position(x, run.a)
+
+
+def _log_ticks(ax, xs=None):
+    """Readable log-log ticks: the dx values on x, 1-2-5 decades on y, no minor labels."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    fmt = FuncFormatter(lambda v, _pos: format(v, ".3g"))
+    if xs is not None and len(xs):
+        xs = sorted({float(x) for x in xs if np.isfinite(x) and x > 0})
+        ax.set_xticks(xs, [format(x, ".3g") for x in xs])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(fmt)
+    ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def _no_data(ax, text="no data"):
@@ -301,7 +317,8 @@ def convergence_figure(fw: FigureWriter, stem: str, fam: ConvergenceFamily, self
     ax.set_ylabel("error (dimensionless)")
     ax.set_title("error vs resolution")
     if drew:
-        ax.legend()
+        _log_ticks(ax, dx)
+        ax.legend(loc="best")
     ax = axes[0, 1]
     sd = np.array([np.nan if e["diff"] is None else e["diff"] for e in selfconv], dtype=float)
     sdx = np.array([e["dx"] for e in selfconv], dtype=float)
@@ -310,13 +327,14 @@ def convergence_figure(fw: FigureWriter, stem: str, fam: ConvergenceFamily, self
     orders["self_convergence"] = p
     if ok.any():
         ax.loglog(sdx[ok], sd[ok], marker="s",
-                  label="‖Z_dx − Z_coarser‖₂ on T ≤ 3"
-                  + ("" if p is None else f" (observed order {p:.2f})"), **style(0))
+                  label="‖Z_dx − Z_coarser‖₂, T ≤ 3"
+                  + ("" if p is None else f"\n(observed order {p:.2f})"), **style(0))
         if p is not None and ok.sum() >= 2:
             c = np.exp(np.mean(np.log(sd[ok]) - p * np.log(sdx[ok])))
             xx = np.array([sdx[ok].min(), sdx[ok].max()])
             ax.loglog(xx, c * xx ** p, color="0.4", ls=":", lw=1.2, label=f"fit ∝ dx^{p:.2f}")
-        ax.legend()
+        _log_ticks(ax, sdx[ok])
+        ax.legend(loc="best")
     else:
         _no_data(ax, "no self-convergence difference")
     ax.set_xlabel("dx of the finer run [m]")
@@ -369,6 +387,7 @@ def parameter_figure(fw: FigureWriter, stem: str, runs: list[Run], axis: str,
         ax.set_xlabel(axis)
         if not numeric:
             ax.set_xticks(range(len(vals)), [fmt_value(v) for v in vals], rotation=20)
+            ax.set_xlim(-0.5, len(vals) - 0.5)
         if any_drawn and ax is axes.flat[0]:
             ax.legend()
     return fw.save(fig, stem, f"Metrics against {axis} (default front estimator, "
@@ -400,11 +419,11 @@ def _draw_snapshot(ax, snap, run: Run, vmax: float, size: float):
     pos, vel, kind = snap["position"], snap["velocity"], snap["kind"]
     x, z = pos[0], pos[-1]
     wall = kind != 0
-    ax.scatter(x[wall], z[wall], s=size, c="0.6", marker="s", linewidths=0)
+    ax.scatter(x[wall], z[wall], s=size, c="0.6", marker="s", linewidths=0, rasterized=True)
     fl = ~wall
     speed = np.sqrt(np.sum(vel[:, fl] ** 2, axis=0))
     sc = ax.scatter(x[fl], z[fl], s=size, c=speed, vmin=0.0, vmax=vmax, cmap="viridis",
-                    linewidths=0)
+                    linewidths=0, rasterized=True)
     tank = float(run.config.get("tank_length", np.nanmax(x)))
     xx = np.linspace(0.0, tank, 400)
     h, model = _profile(run, xx, float(snap["t"]))
@@ -426,17 +445,15 @@ def snapshot_figure(fw: FigureWriter, stem: str, run: Run, max_panels: int = 4):
                for s in snaps) or 1.0
     n = int((snaps[0]["kind"] == 0).sum())
     size = float(np.clip(4000.0 / max(n, 1), 0.3, 12.0))
-    nrows, ncols = math.ceil(len(snaps) / 2), min(2, len(snaps))
     tank = float(run.config.get("tank_length", 1.0))
     top = float(run.config.get("tank_height", run.H0))
-    w = 11.0 if ncols == 2 else 6.0
-    fig, axes = fw.new(nrows, ncols, width=w, height=nrows * (w / ncols) * top / tank * 1.15 + 1.0,
+    w = 8.0
+    nrows = len(snaps)
+    fig, axes = fw.new(nrows, 1, width=w, height=nrows * ((w - 1.6) * top / tank + 0.55) + 0.5,
                        sharex=True, sharey=True)
     sc = None
     for ax, snap in zip(axes.flat, snaps):
         sc = _draw_snapshot(ax, snap, run, vmax, size)
-    for ax in axes.flat[len(snaps):]:
-        ax.set_visible(False)
     axes.flat[0].legend(loc="upper right")
     for ax in axes[-1, :]:
         ax.set_xlabel("x [m]")
@@ -469,19 +486,27 @@ def snapshot_gif(fw: FigureWriter, stem: str, run: Run, max_frames: int = 20) ->
     top = float(run.config.get("tank_height", run.H0))
     with plt.rc_context(RC):
         fig, ax = plt.subplots(figsize=(5.0, max(1.6, 5.0 * top / tank + 0.8)))
-        xlim = ylim = None
+        first = snaps[0]
+        wall = first["kind"] != 0
+        _draw_snapshot(ax, first, run, vmax, size)
+        ax.set_xlabel("x [m]")
+        fluid_sc = ax.collections[-1]
+        wall_sc = ax.collections[0]
+        line = ax.lines[-1]
+        xx = line.get_xdata()
 
         def frame(i):
-            nonlocal xlim, ylim
-            ax.clear()
-            _draw_snapshot(ax, snaps[i], run, vmax, size)
-            if xlim is None:
-                xlim, ylim = ax.get_xlim(), ax.get_ylim()
-            ax.set_xlim(xlim)
-            ax.set_ylim(ylim)
-            ax.set_xlabel("x [m]")
-            return []
+            s = snaps[i]
+            fl = s["kind"] == 0
+            pos = s["position"]
+            wall_sc.set_offsets(np.column_stack([pos[0][~fl], pos[-1][~fl]]))
+            fluid_sc.set_offsets(np.column_stack([pos[0][fl], pos[-1][fl]]))
+            fluid_sc.set_array(np.sqrt(np.sum(s["velocity"][:, fl] ** 2, axis=0)))
+            line.set_ydata(_profile(run, xx, float(s["t"]))[0])
+            ax.set_title(f"t = {float(s['t']):.3g} s")
+            return [wall_sc, fluid_sc, line]
 
+        del wall
         anim = animation.FuncAnimation(fig, frame, frames=len(snaps), blit=False)
         path = fw.dir / f"{stem}.gif"
         anim.save(path, writer=animation.PillowWriter(fps=2), dpi=80)

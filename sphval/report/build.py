@@ -1,0 +1,448 @@
+"""Assemble the HTML report of one experiment from the sweep cache (never simulates)."""
+
+from __future__ import annotations
+
+import shutil
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from ..reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
+from ..runner import environment
+from . import figures as F
+from .analysis import convergence_families, diagnostics_summary, gci, self_convergence
+from .data import Run, fmt_value, params_label, scan_runs, sort_key, sweep_axes
+from .html import Table, details, esc, figure_html, json_block, num, page
+
+__all__ = ["build_report"]
+
+BUILD_PREFIX = "Report built "
+SNAPSHOT_CASES = ("dry-bed-1", "dry-bed-2", "wet-bed")
+
+
+def _colour_panel(axes: list[str]) -> tuple[list[str], list[str]]:
+    """(panel axes, colour axes): dx is the colour if swept, else the last axis."""
+    if "dx" in axes:
+        colour = ["dx"]
+    else:
+        colour = axes[-1:]
+    return [a for a in axes if a not in colour], colour
+
+
+def _by_case(runs: list[Run]) -> dict[str, list[Run]]:
+    out: dict[str, list[Run]] = {}
+    for r in runs:
+        out.setdefault(r.case, []).append(r)
+    return dict(sorted(out.items()))
+
+
+def _slug(text: str) -> str:
+    s = "".join(c if c.isalnum() else "-" for c in text.lower())
+    while "--" in s:
+        s = s.replace("--", "-")
+    return s.strip("-") or "x"
+
+
+def _fig_block(fig) -> str:
+    return figure_html(fig) if fig is not None else ""
+
+
+# ----------------------------------------------------------------------------- sections
+def _runs_section(completed, failed, unfinished, axes, results_dir) -> str:
+    cols = axes if "case" in axes else ["case"] + axes
+    t = Table(["run", "key"] + [esc(a) for a in cols] + ["status", "reason"],
+              left=(0, 1, len(cols) + 2, len(cols) + 3))
+    for r in sorted(completed + failed, key=lambda r: sort_key(r, axes)):
+        st = '<span class="ok">completed</span>' if r.completed else '<span class="failed">failed</span>'
+        t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>']
+              + [esc(r.case if a == "case" else fmt_value(r.param(a))) for a in cols]
+              + [st, esc(r.reason or "")],
+              cls="" if r.completed else "failed-run")
+    note = (f"<p>{len(completed)} completed and {len(failed)} failed runs from "
+            f"<code>{esc(results_dir)}</code>. Only completed runs are plotted; failed runs are "
+            "listed with their reason.")
+    if unfinished:
+        note += f" {unfinished} run directories without a COMPLETE marker were ignored."
+    note += f" Swept parameters: {esc(', '.join(axes) or 'none')}.</p>"
+    return note + t.html()
+
+
+def _failed_section(failed: list[Run], axes) -> str:
+    if not failed:
+        return "<p>No failed runs.</p>"
+    t = Table(["run", "key", "status", "reason"], left=(0, 1, 2, 3))
+    for r in sorted(failed, key=lambda r: sort_key(r, axes)):
+        t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>',
+               '<span class="failed">failed</span>', esc(r.reason or "no reason recorded")])
+    return t.html()
+
+
+def _est_metrics(run: Run, est: str) -> dict | None:
+    front = (run.metrics or {}).get("front") or {}
+    prim = front.get(PRIMARY_FRONT_REFERENCE)
+    if not prim:
+        return None
+    return (prim.get("by_estimator") or {}).get(est)
+
+
+def _error_table(runs: list[Run], axes: list[str]) -> str:
+    panel_axes, _ = _colour_panel(axes)
+    heads = (["run", "key"] + [esc(a) for a in axes]
+             + ["estimator", "RMS ΔZ", "max |ΔZ|", "RMS ΔT", "shift T", "shift [s]",
+                "RMS ΔZ shifted", "spread RMS", "spread max", "p-noise final", "p-noise max",
+                "max |ρ/ρ₀−1|", "RMS ΔH", "note"])
+    na = len(axes)
+    t = Table(heads, left=tuple([0, 1, na + 2, len(heads) - 1]))
+    group = None
+    for r in sorted(runs, key=lambda r: sort_key(r, axes)):
+        g = params_label({a: r.param(a) for a in panel_axes}, panel_axes)
+        if panel_axes and g != group:
+            t.group(g)
+            group = g
+        m = r.metrics or {}
+        d = diagnostics_summary(r)
+        sp = m.get("estimator_spread") or {}
+        hrms = (m.get("summary") or {}).get("height_rms_H")
+        ests = list(m.get("estimators") or [r.default_estimator])
+        # default estimator first
+        ests.sort(key=lambda e: (e != r.default_estimator, e))
+        skipped = (m.get("skipped") or {}).get(PRIMARY_FRONT_REFERENCE)
+        if not m or _est_metrics(r, r.default_estimator) is None:
+            ests = [r.default_estimator]  # nothing per estimator: one row with the reason
+        n = len(ests)
+        run_cells = [esc(r.label), f'<span class="mono">{esc(r.key)}</span>'] + \
+            [esc(fmt_value(r.param(a))) for a in axes]
+        tail = [num(sp.get("rms"), reason=sp.get("reason")), num(sp.get("max")),
+                num(d["pressure_noise_final"]), num(d["pressure_noise_max"]),
+                num(d["max_density_error"]), num(hrms)]
+        for i, est in enumerate(ests):
+            em = _est_metrics(r, est)
+            mark = " *" if est == r.default_estimator else ""
+            if m == {}:
+                vals = ["–"] * 6
+                note = "metrics.json missing"
+            elif em is None:
+                vals = ["–"] * 6
+                note = skipped or f"{PRIMARY_FRONT_REFERENCE} not compared"
+            else:
+                fe, at, bs = em["front_error"], em["arrival_time_error"], em["best_time_shift"]
+                vals = [num(fe.get("rms"), reason=fe.get("reason")),
+                        num(fe.get("max_abs"), reason=fe.get("reason")),
+                        num(at.get("rms"), reason=at.get("reason")),
+                        num(bs.get("shift"), reason=bs.get("reason")),
+                        num(bs.get("shift_s"), reason=bs.get("reason")),
+                        num(bs.get("rms_shifted"), reason=bs.get("reason"))]
+                note = fe.get("reason") or at.get("reason") or bs.get("reason") or ""
+                if bs.get("at_bound"):
+                    note = (note + "; " if note else "") + "shift at search bound"
+            cells = run_cells + [esc(est) + mark] + vals + tail + [esc(note)]
+            nrc = len(run_cells)
+            tail_idx = list(range(nrc + 7, nrc + 7 + len(tail)))
+            if i == 0:
+                spans = {j: n for j in list(range(nrc)) + tail_idx}
+                t.row(cells, spans=spans)
+            else:
+                t.row(cells, skip=list(range(nrc)) + tail_idx)
+    return t.html()
+
+
+def _analytical_table(runs: list[Run], axes) -> str:
+    rows = [r for r in runs if (r.metrics or {}).get("analytical")]
+    if not rows:
+        return ""
+    t = Table(["run", "key", "model", "estimator", "RMS Δx [m]", "max |Δx| [m]", "RMS ΔZ",
+               "fitted speed [m/s]", "exact speed [m/s]", "speed ratio", "note"],
+              left=(0, 1, 2, 3, 10))
+    for r in sorted(rows, key=lambda r: sort_key(r, axes)):
+        an = r.metrics["analytical"]
+        for est, em in sorted((an.get("by_estimator") or {}).items(),
+                              key=lambda kv: (kv[0] != r.default_estimator, kv[0])):
+            mark = " *" if est == r.default_estimator else ""
+            t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>',
+                   esc(an.get("model") or "–"), esc(est) + mark, num(em.get("x_rms_m")),
+                   num(em.get("x_max_abs_m")), num(em.get("Z_rms")),
+                   num(em.get("front_speed_fit_m_per_s")),
+                   num(an.get("front_speed_exact_m_per_s")), num(em.get("speed_ratio")),
+                   esc(em.get("reason") or an.get("reason") or "")])
+    return ("<h3>Fronts against the shallow-water solutions</h3><p>Ritter (dry bed) or Stoker "
+            "(wet bed) front, gate at x = a, while the exact front is inside the tank; "
+            "x in metres from the back wall.</p>" + t.html())
+
+
+def _fronts_section(fw, completed, cites: set) -> str:
+    out = []
+    mm = [r for r in completed if r.matches_martin_moyce()]
+    other = [r for r in completed if not r.matches_martin_moyce()]
+    if mm:
+        axes = sweep_axes(mm)
+        pa, ca = _colour_panel(axes)
+        fig = F.front_panels(
+            fw, "front_martin_moyce", mm, pa, ca, "experiment",
+            "Surge front Z = x/a against T (default front estimator) for every n² = 2 run, "
+            "with Martin & Moyce (1952) Table 2 (filled circles), their Fig. 3 series (open "
+            "squares) and Ritter's front Z = 1 + 2T (dashed)."
+            + (f" One panel per {', '.join(pa)}." if pa else ""))
+        if fig:
+            cites.update(fig.citations)
+            out.append(_fig_block(fig))
+    if other:
+        for case, rs in _by_case(other).items():
+            axes = sweep_axes(rs)
+            pa, ca = _colour_panel(axes)
+            if not ca and len(rs) > 1:
+                ca = []
+            fig = F.front_panels(
+                fw, f"front_analytical_{_slug(case)}", rs, pa, ca, "analytical",
+                f"{case}: surge front Z = x/a against T = n t√(g/a) with the shallow-water "
+                "front (Ritter on a dry bed, Stoker's bore on a wet bed; dashed) while it is "
+                "inside the tank.")
+            if fig:
+                out.append(_fig_block(fig))
+    if not out:
+        return "<p>No completed run with a front time series.</p>"
+    return "\n".join(out)
+
+
+def _convergence_section(fw, completed) -> str:
+    fams = convergence_families(completed)
+    if not fams:
+        return ("<p>No convergence study: it needs at least two resolutions of otherwise "
+                "identical runs.</p>")
+    out = []
+    for k, fam in enumerate(fams):
+        r0 = fam.runs[0]
+        fixed = {a: v for a, v in r0.params.items() if a != "dx"}
+        title = f"{r0.case}" + (f", {params_label(fixed)}" if fixed else "")
+        sc = self_convergence(fam)
+        fig, orders = F.convergence_figure(fw, f"convergence_{k:02d}_{_slug(title)}", fam, sc,
+                                           title)
+        t = Table(["dx [m]", "run", "key", "RMS ΔZ", "RMS ΔZ shifted", "RMS ΔT",
+                   "‖Z − Z_coarser‖₂ (T ≤ 3)"], left=(1, 2))
+        diffs = {e["dx"]: e for e in sc}
+        for r in fam.runs:
+            s = (r.metrics or {}).get("summary") or {}
+            e = diffs.get(r.dx)
+            t.row([num(r.dx, ".4g"), esc(r.label), f'<span class="mono">{esc(r.key)}</span>',
+                   num(s.get("front_rms_Z")), num(s.get("front_rms_Z_shifted")),
+                   num(s.get("arrival_rms_T")),
+                   "" if e is None else num(e["diff"], reason=e["reason"])])
+        order_txt = ", ".join(f"{esc(k2)}: {num(v, '.2f')}" for k2, v in sorted(orders.items()))
+        g = gci(fam)
+        if g["reason"] and g["gci_fine"] is None:
+            gtxt = f"GCI (finest three): not available ({esc(g['reason'])})."
+        else:
+            gtxt = (f"GCI (Roache, F<sub>s</sub> = {g['Fs']}) on {esc(g['quantity'])} at "
+                    f"T* = {num(g['T_star'])}: dx = {', '.join(num(d, '.4g') for d in g['dx'])}; "
+                    f"Z = {', '.join(num(f, '.5g') for f in g['f'])}; r₂₁ = {num(g['r21'])}, "
+                    f"r₃₂ = {num(g['r32'])}; apparent order p = {num(g['p'])}; "
+                    f"GCI<sub>fine</sub> = {num(g['gci_fine'])}, GCI<sub>coarse</sub> = "
+                    f"{num(g['gci_coarse'])}; extrapolated Z = {num(g['f_extrapolated'], '.5g')};"
+                    f" asymptotic-range ratio = {num(g['asymptotic_ratio'])} (≈ 1 in range)."
+                    + (f" Note: {esc(g['reason'])}." if g["reason"] else ""))
+        out.append(f"<h3>{esc(title)}</h3>" + _fig_block(fig) + t.html()
+                   + f"<p>Fitted observed orders (log-log slope): {order_txt or '–'}.</p>"
+                   + f"<p>{gtxt}</p>")
+    return "\n".join(out)
+
+
+def _effects_section(fw, completed) -> str:
+    out = []
+    for case, rs in _by_case(completed).items():
+        axes = [a for a in sweep_axes(rs) if a not in ("dx", "case")]
+        for ax in axes:
+            others = [a for a in sweep_axes(rs) if a not in (ax, "case")]
+            fig = F.parameter_figure(fw, f"effect_{_slug(case)}_{_slug(ax)}", rs, ax, others)
+            if others in ([], ["dx"]):
+                # the surge-front figure already has one panel per value of this axis
+                side = ("<p>Front curves side by side: the surge-front figure above has one "
+                        f"panel per {esc(ax)}.</p>")
+            else:
+                mode = "experiment" if all(r.matches_martin_moyce() for r in rs) else "analytical"
+                side = _fig_block(F.front_panels(
+                    fw, f"effect_fronts_{_slug(case)}_{_slug(ax)}", rs, [ax], others, mode,
+                    f"{case}: front curves side by side, one panel per {ax}."))
+            out.append(f"<h3>{esc(case)}: effect of {esc(ax)}</h3>" + _fig_block(fig) + side)
+    if not out:
+        return ("<p>No parameter other than dx was swept. (A lower unshifted front error can "
+                "come from pressure noise slowing the front: compare the noise columns.)</p>")
+    return ("<p>A lower unshifted front error can come from noise slowing the front: read the "
+            "error together with the pressure-noise and density-error panels.</p>"
+            + "\n".join(out))
+
+
+def _height_section(fw, completed, cites: set) -> str:
+    mm = [r for r in completed if r.matches_martin_moyce()]
+    if not mm:
+        return "<p>No n² = 2 run to compare with Table 6.</p>"
+    axes = sweep_axes(mm)
+    pa, ca = _colour_panel(axes)
+    fig = F.height_panels(fw, "height_table6", mm, pa, ca)
+    if fig is None:
+        return "<p>No run has a column_height_m time series.</p>"
+    cites.update(fig.citations)
+    return _fig_block(fig)
+
+
+def _snapshot_section(fw, completed) -> str:
+    out = []
+    for case, rs in _by_case(completed).items():
+        if case not in SNAPSHOT_CASES:
+            continue
+        withsnap = [r for r in rs if r.snapshot_paths()]
+        if not withsnap:
+            continue
+        rep = sorted(withsnap, key=lambda r: (r.dx if r.dx is not None else 1e9, r.key))[0]
+        stem = f"snapshots_{_slug(case)}"
+        fig = F.snapshot_figure(fw, stem, rep)
+        block = f"<h3>{esc(case)}: {esc(rep.label)} (<span class='mono'>{esc(rep.key)}</span>)</h3>"
+        block += _fig_block(fig)
+        gif = F.snapshot_gif(fw, f"{stem}_anim", rep)
+        if gif:
+            block += (f'<figure><img src="{esc(gif)}" alt="animation of {esc(case)}">'
+                      f"<figcaption>Animation from the run's snapshots (≤ 20 frames).</figcaption>"
+                      "</figure>")
+        out.append(block)
+    notes = "".join(f"<p class='note'>{esc(n)}</p>" for n in fw.notes)
+    if not out:
+        return "<p>No snapshots of the dam-break cases.</p>" + notes
+    return "\n".join(out) + notes
+
+
+def _diagnostics_section(fw, completed, axes) -> str:
+    rs = sorted(completed, key=lambda r: sort_key(r, axes))
+    out = [_fig_block(F.diagnostics_figure(fw, "diagnostics", rs))]
+    t = Table(["run", "key", "t end [s]", "samples", "energy drift (E−E₀)/E₀", "mass drift",
+               "max |ρ/ρ₀−1|", "p-noise final", "p-noise max", "reflections", "Δt min [s]",
+               "Δt max [s]", "Δt limits (steps)"], left=(0, 1, 12))
+    for r in sorted(completed, key=lambda r: sort_key(r, axes)):
+        d = diagnostics_summary(r)
+        lim = r.meta.get("dt_limit_counts") or {}
+        t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>', num(d["t_end"]),
+               num(d["n_samples"]), num(d["energy_drift"]), num(d["mass_drift"]),
+               num(d["max_density_error"]), num(d["pressure_noise_final"]),
+               num(d["pressure_noise_max"]), num(d["reflections"], ".0f"), num(d["dt_min"]),
+               num(d["dt_max"]), esc(", ".join(f"{k}: {v}" for k, v in sorted(lim.items())))])
+    return "\n".join(out) + t.html()
+
+
+def _cost_section(runs: list[Run], axes) -> str:
+    t = Table(["run", "key", "status", "fluid", "wall", "steps", "t reached [s]",
+               "wall time [s]", "particle-steps/s"], left=(0, 1, 2))
+    tot_steps = tot_time = tot_ps = 0.0
+    n = 0
+    for r in sorted(runs, key=lambda r: sort_key(r, axes)):
+        m = r.meta
+        nf, nw, ns, wt = (m.get("n_fluid"), m.get("n_wall"), m.get("n_steps"),
+                          m.get("wall_time_s"))
+        t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(r.status),
+               num(nf), num(nw), num(ns), num(m.get("t_reached_s")), num(wt, ".3g"),
+               num(m.get("particle_steps_per_s"), ".3g")])
+        if isinstance(ns, (int, float)) and isinstance(wt, (int, float)):
+            n += 1
+            tot_steps += ns
+            tot_time += wt
+            if isinstance(nf, (int, float)):
+                tot_ps += (nf + (nw or 0)) * ns
+    rate = tot_ps / tot_time if tot_time > 0 and tot_ps > 0 else None
+    t.row([f"total ({n} runs with meta.json)", "", "", "", "", num(int(tot_steps)), "",
+           num(tot_time, ".3g"), num(rate, ".3g")], cls="total")
+    return ("<p>From each run's meta.json. Particle-steps/s counts fluid and wall particles as "
+            "recorded by the solver; the total rate is total particle-steps over total wall "
+            "time.</p>" + t.html())
+
+
+def _provenance_section(runs: list[Run], axes, cites: set, name: str, results_dir) -> str:
+    env = environment()
+    te = Table(["item", "value"], left=(0, 1))
+    for k in sorted(env):
+        te.row([esc(k), esc(env[k])])
+    tv = Table(["run", "key", "sphval", "git commit", "python", "numpy", "scipy", "platform"],
+               left=(0, 1, 2, 3, 4, 5, 6, 7))
+    for r in sorted(runs, key=lambda r: sort_key(r, axes)):
+        m = r.meta
+        tv.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>'] +
+               [esc(m.get(k, "–")) for k in ("sphval_version", "git_commit", "python", "numpy",
+                                              "scipy", "platform")])
+    cfgs = []
+    for r in sorted(runs, key=lambda r: sort_key(r, axes)):
+        body = ("<p>run.json: experiments " + esc(", ".join(r.experiments)) + "; params "
+                + esc(params_label(r.params) or "none") + "; status " + esc(r.status)
+                + (f"; reason {esc(r.reason)}" if r.reason else "") + "</p>"
+                + json_block(r.config))
+        cfgs.append(details(f"{r.label} — {r.key} (config.json)", body))
+    cl = "".join(f"<li><b>{esc(n)}</b> ({esc(load_reference(n).description)}): "
+                 f"{esc(citation(n))}</li>" for n in sorted(cites))
+    return (f"<p>Experiment <b>{esc(name)}</b>, cache <code>{esc(results_dir)}</code>. "
+            "The build time is the line at the top of the page.</p>"
+            "<h3>Report build environment</h3>" + te.html()
+            + "<h3>Runs (from meta.json)</h3>" + tv.html()
+            + "<h3>Configurations</h3>" + "".join(cfgs)
+            + "<h3>Data series shown</h3>"
+            + (f"<ul>{cl}</ul>" if cl else "<p>No reference data series shown.</p>")
+            + "<p>Shallow-water solutions: Ritter (1892) dry-bed and Stoker (1957) wet-bed "
+              "dam break (sphval.analytical).</p>")
+
+
+# ----------------------------------------------------------------------------- entry
+def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
+    """Build ``OUT/NAME/index.html`` for experiment ``name`` from the cache in ``results_dir``.
+
+    Never runs a simulation: it reads ``RESULTS/runs/*/`` (run.json, COMPLETE, config.json,
+    meta.json, metrics.json, timeseries.csv, snapshots).  Returns the path of index.html.
+    """
+    t0 = time.perf_counter()
+    results_dir = Path(results_dir)
+    report_dir = Path(out_dir) / name
+    report_dir.mkdir(parents=True, exist_ok=True)
+    if (report_dir / "figures").is_dir():
+        shutil.rmtree(report_dir / "figures")
+    fw = F.FigureWriter(report_dir)
+    completed, failed, unfinished = scan_runs(results_dir, name)
+    axes = sweep_axes(completed + failed)
+    caxes = sweep_axes(completed)  # the axes among the plotted runs
+    completed.sort(key=lambda r: sort_key(r, axes))
+    failed.sort(key=lambda r: sort_key(r, axes))
+    cites: set[str] = set()
+    if any(r.matches_martin_moyce() and (r.metrics or {}).get("front") for r in completed):
+        cites.add(PRIMARY_FRONT_REFERENCE)
+    if any((r.metrics or {}).get("height") for r in completed):
+        cites.add(HEIGHT_REFERENCE)
+
+    sections = [("runs", "Runs", _runs_section(completed, failed, unfinished, axes, results_dir))]
+    if completed:
+        sections += [
+            ("fronts", "Surge front", _fronts_section(fw, completed, cites)),
+            ("errors", "Front errors",
+             "<p>Against Martin &amp; Moyce (1952) Table 2 (primary reference), every front "
+             "estimator (* = the run's default). ΔZ on T, ΔT on Z (arrival times), best single "
+             "time shift (positive = simulation ahead) and the RMS ΔZ after that shift; the "
+             "estimator spread is max − min Z among estimators. Pressure noise and density "
+             "error are given beside because a lower unshifted error can come from noise "
+             "slowing the front. Hover a ‘–’ for the reason.</p>"
+             + _error_table(completed, caxes) + _analytical_table(completed, caxes)),
+            ("convergence", "Convergence", _convergence_section(fw, completed)),
+            ("effects", "Effects of the swept parameters", _effects_section(fw, completed)),
+            ("height", "Residual column height", _height_section(fw, completed, cites)),
+            ("snapshots", "Snapshots", _snapshot_section(fw, completed)),
+            ("diagnostics", "Diagnostics", _diagnostics_section(fw, completed, caxes)),
+        ]
+    else:
+        sections.append(("nothing", "No completed runs",
+                         "<p>No completed run of this experiment is cached; nothing to plot.</p>"))
+    sections += [
+        ("failed", "Failed runs", _failed_section(failed, axes)),
+        ("cost", "Cost", _cost_section(completed + failed, axes)),
+        ("provenance", "Provenance", _provenance_section(completed + failed, axes, cites, name,
+                                                          results_dir)),
+    ]
+    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+    build_line = f"{BUILD_PREFIX}{stamp} in {time.perf_counter() - t0:.1f} s."
+    intro = (f"<p>Validation report of experiment <b>{esc(name)}</b>: SPH dam-break runs "
+             "against Martin &amp; Moyce (1952) and the shallow-water solutions. Figures are PNG "
+             "with an SVG beside each ([vector] links).</p>")
+    text = page(f"sphval report: {name}", build_line, sections, intro)
+    index = report_dir / "index.html"
+    tmp = index.with_name("index.html.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(index)
+    return index

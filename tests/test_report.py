@@ -1,0 +1,220 @@
+"""The HTML report built from a tiny cached sweep (real solver runs of a few ms)."""
+
+from __future__ import annotations
+
+import json
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import pytest
+
+from sphval.compare import compare_run
+from sphval.config import resolve
+from sphval.report import build_report
+from sphval.report.build import BUILD_PREFIX
+from sphval.runner import run_to_directory
+
+EXPERIMENT = "tiny"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+# key, case, overrides, params (run.json), experiments
+_RUNS = [
+    ("db1-dx020-wc2", "dry-bed-1", {"dx": 0.02, "t_end": 0.1}, {"dx": 0.02, "kernel": "wendland-c2"}),
+    ("db1-dx0125-wc2", "dry-bed-1", {"dx": 0.0125, "t_end": 0.1},
+     {"dx": 0.0125, "kernel": "wendland-c2"}),
+    ("db1-dx010-wc2", "dry-bed-1", {"dx": 0.01, "t_end": 0.1}, {"dx": 0.01, "kernel": "wendland-c2"}),
+    ("db1-dx020-gau", "dry-bed-1", {"dx": 0.02, "t_end": 0.1, "kernel": "gaussian"},
+     {"dx": 0.02, "kernel": "gaussian"}),
+    ("db2-dx020", "dry-bed-2", {"dx": 0.02, "t_end": 0.04}, {"case": "dry-bed-2", "dx": 0.02}),
+    ("wet-dx010", "wet-bed", {"dx": 0.01, "t_end": 0.03, "downstream_depth": 0.04},
+     {"case": "wet-bed", "dx": 0.01}),
+]
+FAILED_KEY = "db1-dx020-cs9-failed"
+FAILED_REASON = "density error 0.52 exceeded density_error_limit 0.1 at t = 0.013 s"
+OTHER_KEY = "other-experiment-run"
+
+
+def _write_run_json(d: Path, key, label, status, reason, params, experiments):
+    (d / "run.json").write_text(json.dumps({
+        "key": key, "label": label, "experiments": experiments, "status": status,
+        "reason": reason, "params": params}, indent=2))
+    (d / "COMPLETE").write_text(status)
+
+
+def _label(params):
+    return ",".join(f"{k}={v}" for k, v in sorted(params.items()))
+
+
+def make_tiny_cache(root: Path) -> Path:
+    """Six tiny completed runs, one failed run, one foreign and one unfinished dir."""
+    runs = root / "runs"
+    for key, case, over, params in _RUNS:
+        over = dict(over)
+        over["snapshot_times"] = (0.0, over["t_end"] / 2, over["t_end"])
+        d = runs / key
+        run_to_directory(resolve(case, over), d, progress=False)
+        compare_run(d)
+        _write_run_json(d, key, _label(params), "completed", None, params, [EXPERIMENT])
+    # a failed run: config, partial time series copied from a completed one, no metrics
+    src = runs / "db1-dx020-wc2"
+    d = runs / FAILED_KEY
+    d.mkdir(parents=True)
+    cfg = json.loads((src / "config.json").read_text())
+    cfg["cs"] = 0.9
+    (d / "config.json").write_text(json.dumps(cfg, indent=2, sort_keys=True))
+    lines = (src / "timeseries.csv").read_text().splitlines()[:4]
+    (d / "timeseries.csv").write_text("\n".join(lines) + "\n")
+    params = {"dx": 0.02, "kernel": "wendland-c2", "cs": 0.9}
+    _write_run_json(d, FAILED_KEY, _label(params), "failed", FAILED_REASON, params, [EXPERIMENT])
+    # a run of another experiment (must not appear) and an unfinished dir (no COMPLETE)
+    d = runs / OTHER_KEY
+    d.mkdir()
+    (d / "config.json").write_text((src / "config.json").read_text())
+    _write_run_json(d, OTHER_KEY, "other-label", "failed", "not ours", {}, ["something-else"])
+    d = runs / "unfinished"
+    d.mkdir()
+    (d / "run.json").write_text(json.dumps({"key": "unfinished", "label": "unfinished-run",
+                                            "experiments": [EXPERIMENT], "params": {}}))
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_cache(tmp_path_factory) -> Path:
+    return make_tiny_cache(tmp_path_factory.mktemp("report_cache"))
+
+
+@pytest.fixture(scope="session")
+def report(tiny_cache, tmp_path_factory):
+    import sphval.simulation as sim
+
+    def boom(*a, **k):
+        raise AssertionError("the report must not run the solver")
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(sim, "simulate", boom)
+    import sphval.runner as runner
+    mp.setattr(runner, "simulate", boom)
+    try:
+        out = tmp_path_factory.mktemp("reports")
+        first = build_report(EXPERIMENT, results_dir=tiny_cache, out_dir=out)
+        text1 = first.read_text(encoding="utf-8")
+        second = build_report(EXPERIMENT, results_dir=tiny_cache, out_dir=out)
+        text2 = second.read_text(encoding="utf-8")
+    finally:
+        mp.undo()
+    return first, text1, text2
+
+
+class _Collector(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.imgs, self.links, self.tags, self.stack = [], [], [], []
+        self.table_text: list[str] = []
+        self.scripts = 0
+        self._in_table = 0
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        self.tags.append(tag)
+        if tag == "img":
+            self.imgs.append(a.get("src"))
+        if tag in ("a", "link") and a.get("href"):
+            self.links.append(a["href"])
+        if tag == "script":
+            self.scripts += 1
+        if tag == "table":
+            self._in_table += 1
+
+    def handle_endtag(self, tag):
+        if tag == "table":
+            self._in_table -= 1
+
+    def handle_data(self, data):
+        if self._in_table:
+            self.table_text.append(data)
+
+
+def _parse(text):
+    p = _Collector()
+    p.feed(text)
+    p.close()
+    return p
+
+
+def test_report_path_and_structure(report):
+    path, text, _ = report
+    assert path.name == "index.html" and path.parent.name == EXPERIMENT
+    p = _parse(text)
+    assert "html" in p.tags and "details" in p.tags and "table" in p.tags
+    assert p.scripts == 0
+    for href in p.links:
+        assert not re.match(r"^[a-z]+://", href), href  # relative links only
+        assert not href.startswith("/")
+    assert "<link" not in text  # CSS is inline
+
+
+def test_images_exist_and_are_png(report):
+    path, text, _ = report
+    p = _parse(text)
+    pngs = [s for s in p.imgs if s.endswith(".png")]
+    assert len(pngs) >= 6
+    for src in p.imgs:
+        assert not src.startswith(("/", "http")), src
+        f = path.parent / src
+        assert f.is_file() and f.stat().st_size > 0, src
+        if src.endswith(".png"):
+            assert f.read_bytes()[:8] == PNG_SIGNATURE
+            img = mpimg.imread(f)
+            assert img.shape[0] > 50 and img.shape[1] > 50
+    for href in p.links:
+        if not href.startswith("#"):
+            assert (path.parent / href).is_file(), href
+
+
+def test_every_run_in_tables(report):
+    _, text, _ = report
+    table = " ".join(_parse(text).table_text)
+    for key, _case, _o, params in _RUNS:
+        assert key in table
+        assert _label(params) in table
+    assert FAILED_KEY in table
+    assert OTHER_KEY not in text and "other-label" not in text
+    assert "unfinished-run" not in table
+
+
+def test_failed_run_listed_with_reason(report):
+    _, text, _ = report
+    section = text[text.index('id="failed"'):]
+    section = section[:section.index("</section>")]
+    assert FAILED_KEY in section and "failed" in section
+    from html import escape
+    assert escape(FAILED_REASON) in section
+
+
+def test_sections_present(report):
+    _, text, _ = report
+    for anchor in ("fronts", "errors", "convergence", "effects", "height", "snapshots",
+                   "diagnostics", "cost", "provenance"):
+        assert f'id="{anchor}"' in text
+    assert "Martin" in text and "doi:10.1098/rsta.1952.0006" in text
+    assert "GCI" in text
+
+
+def _strip_build_line(text):
+    lines = [ln for ln in text.splitlines() if BUILD_PREFIX not in ln]
+    assert len(lines) == len(text.splitlines()) - 1
+    return lines
+
+
+def test_deterministic(report):
+    _, text1, text2 = report
+    assert _strip_build_line(text1) == _strip_build_line(text2)
+
+
+def test_empty_experiment(tiny_cache, tmp_path):
+    path = build_report("no-such-experiment", results_dir=tiny_cache, out_dir=tmp_path)
+    text = path.read_text()
+    _parse(text)
+    assert "No completed run" in text
