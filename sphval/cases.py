@@ -65,6 +65,19 @@ _register(Case(
     paper_dx=0.01, paper_dt=2.0e-5,
 ))
 _register(Case(
+    "yeh-petroff-3d",
+    "Yeh & Petroff experiment: 1.6 x 0.61 m tank, water 0.4 x 0.3 m, 0.12 m column at x=0.90-1.02 m",
+    # The experiment has ~0.01 m of water downstream; 4 particles across it need dx <= 0.0025 m
+    # (millions of 3D particles), so the preset is dry at its coarse dx: set downstream_depth=0.01
+    # with dx <= 0.0025 to include it.
+    dict(dim=3, column_width=0.4, column_height=0.3, tank_length=1.6, tank_width=0.61,
+         downstream_depth=0.0, tank_height=0.5, dx=0.02, t_end=1.0, sample_interval=0.005,
+         obstacle_x0=0.9, obstacle_x1=1.02, obstacle_y0=0.245, obstacle_y1=0.365,
+         probe_x=0.814, probe_y=0.305, probe_z=0.026,
+         snapshot_times=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0)),
+    paper_dx=0.01, paper_dt=2.0e-5,
+))
+_register(Case(
     "hydrostatic-tank-3d",
     "3D water at rest in a closed 0.2 x 0.2 m tank, 0.1 m deep (the 3D wall check)",
     dict(dim=3, column_width=0.2, column_height=0.1, tank_length=0.2, tank_width=0.2,

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from . import impact
 from . import metrics as M
 from .analytical import ritter_front_position, stoker_front_position, stoker_state
 from .nondim import (
@@ -227,6 +228,31 @@ def _analytical(cfg: dict, t, fronts: dict[str, np.ndarray], a, H0, g) -> dict |
     return out
 
 
+def _impact(cfg: dict, ts: pd.DataFrame) -> dict | None:
+    """Force on the column and probe velocity against Yeh & Petroff (3D runs with a column
+    or a probe); None when the run has neither record."""
+    has_force = "obstacle_force_x_N" in ts.columns
+    has_probe = "probe_u_m_per_s" in ts.columns
+    if not (has_force or has_probe):
+        return None
+    why = impact.geometry_mismatch(cfg)
+    if why is not None:
+        return {"reason": f"not compared with Yeh & Petroff: {why}"}
+    t = ts["t_s"].to_numpy(dtype=float)
+    out: dict[str, Any] = {"reason": None}
+    if has_force:
+        ref = load_reference("yeh-petroff-force")
+        out["force"] = {"reference": "yeh-petroff-force", "citation": ref.source,
+                        **impact.force_metrics(t, ts["obstacle_force_x_N"].to_numpy(dtype=float),
+                                               ref.x, ref.y)}
+    if has_probe:
+        ref = load_reference("yeh-petroff-velocity")
+        out["velocity"] = {"reference": "yeh-petroff-velocity", "citation": ref.source,
+                           **impact.velocity_metrics(t, ts["probe_u_m_per_s"].to_numpy(dtype=float),
+                                                     ref.x, ref.y)}
+    return out
+
+
 def compare_run(run_dir, reference: str | None = None) -> dict:
     """Compute every applicable metric for a run and write ``metrics.json`` beside it.
 
@@ -341,6 +367,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         }
 
     result["analytical"] = _analytical(cfg, t, fronts_x, a, H0, g)
+    result["impact"] = _impact(cfg, ts) if reference is None else None
     named = {k: v for k, v in fronts_Z.items() if k in cols}
     result["estimator_spread"] = M.estimator_spread(T, named)
 
@@ -363,6 +390,13 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         }
     for name, hm in result["height"].items():
         result["summary"]["height_rms_H"] = hm["height_error"]["rms"]
+    imp = result["impact"] or {}
+    if "force" in imp:
+        result["summary"].update({k: imp["force"].get(k) for k in (
+            "peak_sim_N", "peak_exp_N", "peak_time_after_onset_sim_s",
+            "peak_time_after_onset_exp_s", "quasi_steady_sim_N", "quasi_steady_exp_N")})
+    if "velocity" in imp:
+        result["summary"]["probe_rms_u_m_per_s"] = imp["velocity"].get("rms_m_per_s")
 
     result = _jsonable(result)
     _write_json_atomic(run_dir / "metrics.json", result)
@@ -438,6 +472,33 @@ def format_table(metrics: dict) -> str:
                 f"fitted speed {_fmt(em['front_speed_fit_m_per_s']).strip()} m/s  "
                 f"ratio {_fmt(em['speed_ratio']).strip()}"
             )
+    imp = metrics.get("impact")
+    if imp:
+        lines.append("")
+        lines.append("Impact on the column vs Yeh & Petroff")
+        if imp.get("reason"):
+            lines.append(f"  {imp['reason']}")
+        fo = imp.get("force")
+        if fo:
+            lines.append(f"  force, aligned by {fo['alignment']}:")
+            lines.append(f"    {'':<22} {'simulation':>10} {'experiment':>10}")
+            for label, ks, ke in (("onset [s, own clock]", "onset_sim_s", "onset_exp_s"),
+                                  ("peak [N]", "peak_sim_N", "peak_exp_N"),
+                                  ("peak after onset [s]", "peak_time_after_onset_sim_s",
+                                   "peak_time_after_onset_exp_s"),
+                                  ("quasi-steady [N]", "quasi_steady_sim_N",
+                                   "quasi_steady_exp_N")):
+                lines.append(f"    {label:<22} {_fmt(fo.get(ks), '.3f', 10)} "
+                             f"{_fmt(fo.get(ke), '.3f', 10)}")
+            if fo.get("reason"):
+                lines.append(f"    note: {fo['reason']}")
+        ve = imp.get("velocity")
+        if ve:
+            lines.append(f"  probe velocity, aligned by {ve['alignment']} "
+                         f"(simulated arrival {_fmt(ve.get('arrival_sim_s'), '.3f', 0).strip()} s):")
+            lines.append(f"    RMS du {_fmt(ve.get('rms_m_per_s')).strip()} m/s  "
+                         f"max|du| {_fmt(ve.get('max_abs_m_per_s')).strip()} m/s"
+                         + (f"  note: {ve['reason']}" if ve.get("reason") else ""))
     sp = metrics.get("estimator_spread")
     if sp:
         lines.append("")

@@ -82,6 +82,9 @@ class SimConfig:
     front_estimator: str = _f("main_body", "default surge-front estimator (see `sphval list`)")
     front_min_neighbours: int = _f(4, "main_body estimator: fluid neighbours a front particle must have")
     density_error_limit: float = _f(0.1, "stop the run when max |rho/rho0 - 1| exceeds this")
+    probe_x: float = _f(-1.0, "velocity probe position x [m] (negative: no probe)")
+    probe_y: float = _f(0.0, "velocity probe position y [m] (3D: across the tank; 2D: height)")
+    probe_z: float = _f(0.0, "3D only: velocity probe height [m]")
 
     # -- derived quantities ---------------------------------------------------------------
     @property
@@ -193,6 +196,8 @@ def validate(cfg: SimConfig) -> SimConfig:
     _range("density_error_limit", cfg.density_error_limit, 0.0, 10.0, lo_open=True)
     if cfg.front_min_neighbours < 0:
         raise ConfigError(f"front_min_neighbours={cfg.front_min_neighbours} is out of range; allowed >= 0")
+    if cfg.probe_x >= 0 and cfg.probe_x > cfg.tank_length:
+        raise ConfigError(f"probe_x={cfg.probe_x} is outside the tank; allowed [0, {cfg.tank_length}]")
     for t in cfg.snapshot_times:
         _range("snapshot_times", t, 0.0, cfg.t_end)
     # geometry

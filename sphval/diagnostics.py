@@ -6,6 +6,7 @@ import numpy as np
 
 from .equations import pair_geometry
 from .fronts import FrontContext, all_fronts, column_height
+from .geometry import OBSTACLE
 
 
 def fluid_neighbour_counts(pg, kernel, h, n_fluid: int) -> np.ndarray:
@@ -32,7 +33,31 @@ def pressure_noise(pg, kernel, h, pressure, volume, n_fluid: int, scale: float) 
     return float(np.sqrt(np.mean(((p - num / den) / scale) ** 2)))
 
 
-def sample(cfg, kernel, geom, pairs, state, rates, mass, n_fluid: int, reflections: int,
+def probe_velocity(cfg, kernel, position, velocity, volume, n_fluid: int) -> float:
+    """Streamwise velocity at the probe point, Shepard-interpolated from fluid particles:
+    u = sum_b V_b u_b W / sum_b V_b W over fluid b.
+
+    NaN where the kernel support is mostly empty: sum_b V_b W < 0.5 over all particles b
+    (fluid and wall: both fill space), or no fluid particle in the support at all."""
+    point = [cfg.probe_x, cfg.probe_y] + ([cfg.probe_z] if cfg.dim == 3 else [])
+    r2 = sum((position[d] - point[d]) ** 2 for d in range(cfg.dim))
+    near = np.flatnonzero(r2 < (kernel.support * cfg.h) ** 2)
+    w = kernel.w(np.sqrt(r2[near]), cfg.h) * volume[near]
+    is_fluid = near < n_fluid
+    fluid_fill = float(w[is_fluid].sum())
+    if fluid_fill <= 0.0 or float(w.sum()) < 0.5:
+        return float("nan")
+    return float(np.sum(w[is_fluid] * velocity[0][near[is_fluid]]) / fluid_fill)
+
+
+def obstacle_force(rates, mass, kind, obstacle_kind: int) -> float:
+    """Net streamwise force on the obstacle's wall particles [N]: sum of m_b a_b,x over them
+    (their a_b holds only the fluid pair forces of eqs. (11)-(13), walls do not interact)."""
+    sel = kind == obstacle_kind
+    return float(np.sum(mass[sel] * rates.acceleration[0][sel]))
+
+
+def sample(cfg, kernel, geom, pairs, state, rates, mass, kind, n_fluid: int, reflections: int,
            dt: float, dt_limit: str, escaped: int) -> dict:
     """All diagnostics at the current state, as a flat dict (SI units in the keys)."""
     nf = n_fluid
@@ -71,4 +96,8 @@ def sample(cfg, kernel, geom, pairs, state, rates, mass, n_fluid: int, reflectio
         "max_speed_m_per_s": float(np.sqrt(speed2.max())),
         "nu_t_max_m2_per_s": rates.nu_t_max,
     })
+    if geom.obstacles:
+        row["obstacle_force_x_N"] = obstacle_force(rates, mass, kind, OBSTACLE)
+    if cfg.probe_x >= 0:
+        row["probe_u_m_per_s"] = probe_velocity(cfg, kernel, pos, vel, volume, nf)
     return row

@@ -29,7 +29,8 @@ from .config import SimConfig
 from .eos import density_from_pressure
 
 FLUID = 0
-WALL = 1
+WALL = 1  # tank walls
+OBSTACLE = 2  # wall particles of an obstacle (the 3D column)
 
 
 @dataclass(frozen=True)
@@ -114,8 +115,9 @@ def fluid_positions(geom: TankGeometry, dx: float) -> np.ndarray:
     return np.concatenate(parts, axis=1)
 
 
-def wall_positions(geom: TankGeometry, dx: float, layers: int) -> np.ndarray:
-    """Dummy particles filling ``layers`` cells behind every wall surface."""
+def wall_positions(geom: TankGeometry, dx: float, layers: int) -> tuple[np.ndarray, np.ndarray]:
+    """Dummy particles filling ``layers`` cells behind every wall surface, and their kind
+    (WALL for the tank, OBSTACLE for an obstacle's shell)."""
     t = layers * dx
     d = geom.dim
     lo = np.full(d, -t)
@@ -134,7 +136,9 @@ def wall_positions(geom: TankGeometry, dx: float, layers: int) -> np.ndarray:
         cells = lattice(olo, ohi, dx)
         core = Box(tuple(olo[:-1] + t) + (-np.inf,), tuple(ohi[:-1] - t) + (ohi[-1] - t,))
         shells.append(cells[:, ~core.contains(cells)])
-    return np.concatenate([walls] + shells, axis=1) if shells else walls
+    kinds = [np.full(walls.shape[1], WALL, dtype=np.int8)]
+    kinds += [np.full(sh.shape[1], OBSTACLE, dtype=np.int8) for sh in shells]
+    return np.concatenate([walls] + shells, axis=1), np.concatenate(kinds)
 
 
 def surface_height(geom: TankGeometry, pos: np.ndarray) -> np.ndarray:
@@ -163,14 +167,14 @@ class InitialState:
     density: np.ndarray  # (N,)
     mass: np.ndarray  # (N,)
     n_fluid: int
-    kind: np.ndarray  # (N,) FLUID or WALL
+    kind: np.ndarray  # (N,) FLUID, WALL or OBSTACLE
 
 
 def initial_state(cfg: SimConfig) -> InitialState:
     """Lattice particles with hydrostatic density, fluid first, then walls."""
     geom = tank_geometry(cfg)
     fluid = fluid_positions(geom, cfg.dx)
-    wall = wall_positions(geom, cfg.dx, cfg.wall_layers)
+    wall, wall_kind = wall_positions(geom, cfg.dx, cfg.wall_layers)
     pos = np.ascontiguousarray(np.concatenate([fluid, wall], axis=1))
     depth = np.maximum(surface_height(geom, pos) - pos[-1], 0.0)
     # wall particles above the water surface stay at rho0; those below it continue the profile
@@ -178,6 +182,5 @@ def initial_state(cfg: SimConfig) -> InitialState:
     density = density_from_pressure(pressure, cfg.rho0, cfg.sound_speed)
     n = pos.shape[1]
     mass = np.full(n, cfg.rho0 * cfg.dx**cfg.dim)
-    kind = np.full(n, WALL, dtype=np.int8)
-    kind[: fluid.shape[1]] = FLUID
+    kind = np.concatenate([np.full(fluid.shape[1], FLUID, dtype=np.int8), wall_kind])
     return InitialState(pos, density, mass, fluid.shape[1], kind)

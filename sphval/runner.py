@@ -69,6 +69,40 @@ def save_snapshot(directory: Path, index: int, state, pressure, kind, cfg: SimCo
     return path
 
 
+def save_vtk_snapshot(directory: Path, index: int, state, pressure, kind) -> Path:
+    """A 3D snapshot as VTK XML unstructured grid (``.vtu``, opens in ParaView): every
+    particle a vertex cell, with velocity, speed, pressure, density and kind as point data.
+    Written with meshio, which handles the binary encoding and the XML schema."""
+    import meshio
+
+    points = np.ascontiguousarray(state.position.T, dtype=float)
+    n = points.shape[0]
+    velocity = np.ascontiguousarray(state.velocity.T, dtype=float)
+    mesh = meshio.Mesh(points, [("vertex", np.arange(n).reshape(-1, 1))], point_data={
+        "velocity": velocity,
+        "speed": np.sqrt((velocity**2).sum(axis=1)),
+        "pressure": np.asarray(pressure, dtype=float),
+        "density": np.asarray(state.density, dtype=float),
+        "kind": np.asarray(kind, dtype=np.int32),
+    })
+    path = directory / f"snapshot_{index:04d}.vtu"
+    tmp = directory / f"snapshot_{index:04d}.tmp.vtu"
+    meshio.write(tmp, mesh, file_format="vtu")
+    os.replace(tmp, path)
+    return path
+
+
+def write_pvd(directory: Path, times: dict[int, float]) -> Path:
+    """``snapshots.pvd``: a ParaView collection of the .vtu snapshots with their times."""
+    rows = "\n".join(f'    <DataSet timestep="{t:.9g}" file="snapshot_{i:04d}.vtu"/>'
+                     for i, t in sorted(times.items()))
+    text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
+            f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n")
+    path = directory / "snapshots.pvd"
+    write_atomic(path, text)
+    return path
+
+
 def result_meta(result: SimulationResult) -> dict:
     meta = environment()
     meta.update({
@@ -102,11 +136,18 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
     write_atomic(out / "config.json", cfg.to_json() + "\n")
     snaps = out / "snapshots"
 
+    vtk_times: dict[int, float] = {}
+
     def on_snapshot(index, state, pressure, kind):
         save_snapshot(snaps, index, state, pressure, kind, cfg)
+        if cfg.dim == 3:  # ParaView-ready copies of the 3D snapshots
+            save_vtk_snapshot(snaps, index, state, pressure, kind)
+            vtk_times[index] = float(state.t)
 
     prog = Progress(cfg.t_end, label or cfg.case, enabled=progress)
     result = simulate(cfg, on_snapshot=on_snapshot, progress=prog)
+    if vtk_times:
+        write_pvd(snaps, vtk_times)
     frame = pd.DataFrame(result.rows)
     tmp = out / "timeseries.csv.tmp"
     frame.to_csv(tmp, index=False, float_format="%.9g")

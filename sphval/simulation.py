@@ -158,7 +158,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     eps_t = 1e-9 * cfg.t_end
 
     def record():
-        rows.append(sample(cfg, kernel, geom, pairs, state, rates, mass, nf, reflections, dt,
+        rows.append(sample(cfg, kernel, geom, pairs, state, rates, mass, init.kind, nf, reflections, dt,
                            dt_limit, outside_count(state.position, nf, geom)))
 
     def snapshots():

@@ -1,0 +1,153 @@
+"""Bore impact on a column: force and probe-velocity metrics against Yeh & Petroff.
+
+The experiment's two records have different time origins (see the headers of
+``data/yeh_petroff/*.csv``): the force record's t = 0 is roughly the dam release, the
+velocity record's t = 0 is the bore's arrival at the probe. The simulation releases the
+water instantly at t = 0, so neither origin is the simulation's. The comparison therefore
+**aligns each record by its own event and says so**:
+
+* force: both series are shifted so that their *force onset* is at t = 0. The onset is the
+  first time the smoothed force reaches ``ONSET_FRACTION`` of its smoothed peak.
+* velocity: the simulated record is shifted so that the *bore arrival* at the probe (the
+  first sample where the probe is wet, i.e. interpolated velocity is defined) is at t = 0,
+  the experiment's origin.
+
+Both records are noisy (the experimental ones are scatter digitisations, the SPH force is a
+sum of pair forces with acoustic noise), so peaks and levels are taken from a centred moving
+average of width ``SMOOTHING_S`` applied identically to simulation and experiment.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .metrics import curve_error
+
+ONSET_FRACTION = 0.25  # force onset: first time F_smooth >= 0.25 max(F_smooth)
+SMOOTHING_S = 0.02  # width of the centred moving average [s]
+QUASI_STEADY_WINDOW_S = (0.25, 0.55)  # after the force onset: the experiment's ~15-20 N plateau
+
+# the Yeh-Petroff layout (Gomez-Gesteira & Dalrymple 2004); a run is compared with the
+# experiment only if its geometry matches within GEOMETRY_TOL metres
+YEH_PETROFF_GEOMETRY = {"column_width": 0.4, "column_height": 0.3, "tank_length": 1.6,
+                        "tank_width": 0.61, "obstacle_x0": 0.9, "obstacle_x1": 1.02}
+GEOMETRY_TOL = 0.011
+
+
+def geometry_mismatch(cfg: dict) -> str | None:
+    """Why a run's configuration is not the Yeh & Petroff layout, or None if it is."""
+    if int(cfg.get("dim", 2)) != 3:
+        return "the experiment is 3D; this run is 2D"
+    for key, want in YEH_PETROFF_GEOMETRY.items():
+        got = cfg.get(key)
+        if got is None or abs(float(got) - want) > GEOMETRY_TOL:
+            return f"{key} = {got} m, the Yeh-Petroff layout has {want} m"
+    return None
+
+
+def moving_average(t, y, window: float = SMOOTHING_S) -> tuple[np.ndarray, np.ndarray]:
+    """Centred moving average of an irregular series: mean of y over |t' - t| <= window/2.
+
+    Non-finite samples are dropped; the result is sorted by time."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(t) & np.isfinite(y)
+    order = np.argsort(t[ok], kind="stable")
+    t, y = t[ok][order], y[ok][order]
+    csum = np.concatenate([[0.0], np.cumsum(y)])
+    lo = np.searchsorted(t, t - 0.5 * window, side="left")
+    hi = np.searchsorted(t, t + 0.5 * window, side="right")
+    return t, (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
+
+
+def force_onset_time(t, force, fraction: float = ONSET_FRACTION) -> float:
+    """First time the smoothed force reaches ``fraction`` of its smoothed peak (NaN if the
+    force never becomes positive)."""
+    ts, fs = moving_average(t, force)
+    if fs.size == 0 or fs.max() <= 0.0:
+        return math.nan
+    return float(ts[np.argmax(fs >= fraction * fs.max())])
+
+
+def bore_arrival_time(t, u) -> float:
+    """First time the probe is wet (finite interpolated velocity); NaN if never."""
+    t = np.asarray(t, dtype=float)
+    wet = np.isfinite(np.asarray(u, dtype=float))
+    return float(t[np.argmax(wet)]) if wet.any() else math.nan
+
+
+def _peak(t, y) -> tuple[float, float]:
+    ts, ys = moving_average(t, y)
+    if ys.size == 0:
+        return math.nan, math.nan
+    k = int(np.argmax(ys))
+    return float(ys[k]), float(ts[k])
+
+
+def _mean_between(t, y, t0: float, t1: float) -> float:
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    sel = (t >= t0) & (t <= t1) & np.isfinite(y)
+    return float(y[sel].mean()) if sel.any() else math.nan
+
+
+def _num(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def force_metrics(t_sim, f_sim, t_exp, f_exp) -> dict:
+    """Peak force, its time and the quasi-steady level, simulation against experiment, each
+    on its own time axis shifted so that its force onset is at t = 0."""
+    onset_sim = force_onset_time(t_sim, f_sim)
+    onset_exp = force_onset_time(t_exp, f_exp)
+    out = {"alignment": "force onset (first time the smoothed force reaches "
+                        f"{ONSET_FRACTION:g} of its peak) at t = 0",
+           "smoothing_s": SMOOTHING_S,
+           "onset_sim_s": _num(onset_sim), "onset_exp_s": _num(onset_exp), "reason": None}
+    if not (math.isfinite(onset_sim) and math.isfinite(onset_exp)):
+        out["reason"] = "the simulated force never becomes positive (no impact yet)"
+        return out
+    ps, tps = _peak(t_sim, f_sim)
+    pe, tpe = _peak(t_exp, f_exp)
+    w0, w1 = QUASI_STEADY_WINDOW_S
+    t_sim_end = float(np.nanmax(np.asarray(t_sim, dtype=float)))
+    covered = onset_sim + w1 <= t_sim_end + 1e-12
+    ts_s, fs_s = moving_average(t_sim, f_sim)
+    qs = _mean_between(ts_s, fs_s, onset_sim + w0, onset_sim + w1) if covered else math.nan
+    te_s, fe_s = moving_average(t_exp, f_exp)
+    qe = _mean_between(te_s, fe_s, onset_exp + w0, onset_exp + w1)
+    out.update({
+        "peak_sim_N": _num(ps), "peak_exp_N": _num(pe),
+        "peak_ratio": _num(ps / pe) if pe else None,
+        "peak_time_after_onset_sim_s": _num(tps - onset_sim),
+        "peak_time_after_onset_exp_s": _num(tpe - onset_exp),
+        "quasi_steady_window_after_onset_s": [w0, w1],
+        "quasi_steady_sim_N": _num(qs), "quasi_steady_exp_N": _num(qe),
+        "quasi_steady_ratio": _num(qs / qe) if (qe and math.isfinite(qs)) else None,
+    })
+    if not covered:
+        out["reason"] = (f"the run ends at t = {t_sim_end:.3f} s, before the quasi-steady "
+                         f"window (onset + {w1:g} s)")
+    return out
+
+
+def velocity_metrics(t_sim, u_sim, t_exp, u_exp) -> dict:
+    """RMS and max |Δu| of the probe velocity on the experiment's times, the simulation
+    shifted so that its bore arrival at the probe is at t = 0 (the experiment's origin)."""
+    arrival = bore_arrival_time(t_sim, u_sim)
+    out = {"alignment": "bore arrival at the probe (first wet sample) at t = 0",
+           "arrival_sim_s": _num(arrival)}
+    if not math.isfinite(arrival):
+        out.update({"rms_m_per_s": None, "max_abs_m_per_s": None,
+                    "reason": "the probe never became wet in the simulation"})
+        return out
+    t_sim = np.asarray(t_sim, dtype=float) - arrival
+    u = np.asarray(u_sim, dtype=float)
+    wet = t_sim >= 0.0
+    err = curve_error(t_sim[wet], u[wet], t_exp, u_exp, axis="t")
+    out.update({"rms_m_per_s": err.get("rms"), "max_abs_m_per_s": err.get("max_abs"),
+                "bias_m_per_s": err.get("bias"), "n_used": err.get("n_used"), "n_total": err.get("n_total"),
+                "covered_range_s": err.get("covered_range"), "reason": err.get("reason")})
+    return out
