@@ -27,3 +27,12 @@ def test_dry_bed_steps(benchmark, dx, scheme):
     benchmark.extra_info["n_particles"] = result.n_fluid + result.n_wall
     # the time loop only (set-up and the first pair search excluded), last round
     benchmark.extra_info["particle_steps_per_s"] = result.particle_steps_per_s
+
+
+@pytest.mark.parametrize("dx", [0.04, 0.02], ids=["dx4cm", "dx2cm"])
+def test_column_3d_steps(benchmark, dx):
+    """The paper's 3D case (column-3d), default scheme."""
+    cfg = resolve("column-3d", {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()})
+    result = benchmark.pedantic(simulate, args=(cfg,), kwargs={"max_steps": 10}, rounds=2, iterations=1)
+    benchmark.extra_info["n_particles"] = result.n_fluid + result.n_wall
+    benchmark.extra_info["particle_steps_per_s"] = result.particle_steps_per_s

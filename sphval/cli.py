@@ -70,14 +70,17 @@ def cmd_list(args) -> int:
     print("front estimators:")
     for name, (_, doc) in FRONT_ESTIMATORS.items():
         print(f"  {name:22s} {doc}")
-    try:
-        from .reference import list_references
+    from .experiments import available_experiments, load_experiment
+    from .reference import REFERENCES
 
-        print("reference data:")
-        for name in list_references():
-            print(f"  {name}")
-    except ImportError:
-        pass
+    print("reference data:")
+    for name, spec in REFERENCES.items():
+        print(f"  {name:26s} {spec.description}")
+    print("experiments (sphval sweep NAME):")
+    for name in available_experiments():
+        exp = load_experiment(name)
+        first = exp.description.splitlines()[0] if exp.description else ""
+        print(f"  {name:22s} {len(exp.runs)} runs. {first}")
     print("configuration keys (--set KEY=VALUE):")
     for key, doc in field_docs().items():
         print(f"  {key:22s} {doc}")

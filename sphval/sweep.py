@@ -19,11 +19,28 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .cache import COMPLETED, FAILED, PENDING, ResultStore
 from .config import ConfigError, SimConfig, from_dict
 from .experiments import Experiment, RunSpec
 
-NOMINAL_RATE = 0.5e6  # particle-steps per second on one core (measured, dry-bed-1)
+# Measured throughput, particle-steps per second on one core of the reference machine
+# (2-core x86 VM, sphval 0.1.0, default scheme; `sphval bench` and finished sweeps), as
+# (particles, rate) per dimension. Throughput falls with size (cache misses; in 3D each
+# particle has ~4x the neighbours of 2D). Estimates interpolate log-log, clamped at the ends.
+MEASURED_RATES = {
+    2: ((1.8e3, 0.8e6), (5.1e3, 0.8e6), (2.5e4, 0.45e6)),
+    3: ((1.0e4, 0.3e6), (4.3e4, 0.17e6), (2.2e5, 0.08e6)),
+}
+
+
+def nominal_rate(dim: int, n_particles: float) -> float:
+    """Expected particle-steps/s for a run of ``n_particles`` in ``dim`` dimensions."""
+    table = MEASURED_RATES[3 if dim == 3 else 2]
+    n = np.log([p for p, _ in table])
+    r = np.log([q for _, q in table])
+    return float(np.exp(np.interp(np.log(max(n_particles, 1.0)), n, r)))
 
 
 # ----------------------------------------------------------------------------- estimates
@@ -48,6 +65,7 @@ class Estimate:
     n_fluid: int
     n_wall: int
     steps: int
+    dim: int = 2
 
     @property
     def particle_steps(self) -> float:
@@ -55,12 +73,16 @@ class Estimate:
 
     @property
     def seconds(self) -> float:
-        return self.particle_steps / NOMINAL_RATE
+        return self.particle_steps / self.rate
+
+    @property
+    def rate(self) -> float:
+        return nominal_rate(self.dim, self.n_fluid + self.n_wall)
 
 
 def estimate(cfg: SimConfig) -> Estimate:
     nf, nw = estimate_particles(cfg)
-    return Estimate(nf, nw, estimate_steps(cfg))
+    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim)
 
 
 # ----------------------------------------------------------------------------- worker
@@ -129,20 +151,21 @@ def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> st
              + (f" - {experiment.description.splitlines()[0]}" if experiment.description else "")]
     w = max([len(p.run.label) for p in planned] + [5])
     head = (f"{'label':<{w}}  {'key':<16}  {'state':<9}  {'todo':<4}  {'fluid':>7}  {'wall':>6}  "
-            f"{'steps':>8}  {'M p-steps':>10}  {'est':>8}")
+            f"{'steps':>8}  {'M p-steps':>10}  {'M p-st/s':>8}  {'est':>8}")
     lines += [head, "-" * len(head)]
     for p in planned:
         lines.append(
             f"{p.run.label:<{w}}  {p.run.key:<16}  {p.state:<9}  {'yes' if p.todo else 'no':<4}  "
             f"{p.est.n_fluid:>7}  {p.est.n_wall:>6}  {p.est.steps:>8}  "
-            f"{p.est.particle_steps / 1e6:>10.1f}  {_fmt_seconds(p.est.seconds):>8}")
+            f"{p.est.particle_steps / 1e6:>10.1f}  {p.est.rate / 1e6:>8.2f}  "
+            f"{_fmt_seconds(p.est.seconds):>8}")
     todo = [p for p in planned if p.todo]
     total = sum(p.est.seconds for p in todo)
     longest = max((p.est.seconds for p in todo), default=0.0)
     wall = max(total / max(jobs, 1), longest)
     lines.append(f"to run: {len(todo)} of {len(planned)} "
                  f"({sum(p.est.particle_steps for p in todo) / 1e6:.1f} M particle-steps, "
-                 f"~{_fmt_seconds(total)} of CPU at {NOMINAL_RATE / 1e6:g} M particle-steps/s, "
+                 f"~{_fmt_seconds(total)} of CPU at the measured throughput (sphval.sweep.MEASURED_RATES), "
                  f"~{_fmt_seconds(wall)} with {jobs} job{'s' if jobs != 1 else ''})")
     return "\n".join(lines)
 
