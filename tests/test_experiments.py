@@ -129,7 +129,7 @@ def test_shipped_experiments_load(name):
 
 def test_every_shipped_file_is_listed():
     assert set(available_experiments()) >= {"default", "resolution", "smagorinsky", "kernels",
-                                             "paper", "ci"}
+                                             "paper", "ci", "3d"}
 
 
 def test_shipped_contents():
@@ -140,8 +140,11 @@ def test_shipped_contents():
     res = load_experiment("resolution")
     assert [r.cfg.dx for r in res.runs] == [0.01, 0.005, 0.0025, 0.00125, 0.001]
     paper = load_experiment("paper")
-    assert all(r.cfg.dx == 0.001 for r in paper.runs)
-    assert {r.cfg.case for r in paper.runs} == {"dry-bed-1", "dry-bed-2", "wet-bed", "hydrostatic-tank"}
+    assert all(r.cfg.dx == (0.01 if r.cfg.dim == 3 else 0.001) for r in paper.runs)
+    assert {r.cfg.case for r in paper.runs} == {"dry-bed-1", "dry-bed-2", "wet-bed", "hydrostatic-tank",
+                                                "column-3d"}
+    three = load_experiment("3d")
+    assert {r.cfg.case for r in three.runs} == {"column-3d", "yeh-petroff-3d"}
     assert any(r.cfg.kernel == "double-cosine" and r.cfg.density_diffusion == "none"
                for r in paper.runs)
     smag = load_experiment("smagorinsky")
