@@ -12,7 +12,8 @@ from sphval.simulation import simulate
 
 CONFIGS = {
     "default": {},
-    "paper-as-written": {"kernel": "double-cosine", "h_over_dx": 1.3, "density_diffusion": "none"},
+    "paper-as-written": {"kernel": "double-cosine", "h_over_dx": 1.3, "density_diffusion": "none",
+                         "wall_pressure": "eos"},
 }
 
 

@@ -62,6 +62,7 @@ class SimConfig:
     # --- remedies for the scheme as written (off = the paper exactly) -------------------
     density_diffusion: str = _f("delta-sph", "density diffusion: 'none' (paper as written) or 'delta-sph' (Molteni-Colagrossi)")
     delta: float = _f(0.1, "delta-SPH coefficient (used when density_diffusion = 'delta-sph')")
+    wall_pressure: str = _f("non-negative", "dummy-wall pressure in eq. (11): 'eos' (EOS (15) of the wall's continuity density, can pull: the paper) or 'non-negative' (clamped at 0: walls push, never pull)")
     artificial_viscosity: float = _f(0.0, "Monaghan artificial viscosity alpha (0 = off, the paper)")
 
     # --- time integration -------------------------------------------------------------------
@@ -168,6 +169,7 @@ def validate(cfg: SimConfig) -> SimConfig:
     choice("kernel", cfg.kernel, KERNELS)
     choice("turbulence", cfg.turbulence, TURBULENCE_MODELS)
     choice("density_diffusion", cfg.density_diffusion, ("none", "delta-sph"))
+    choice("wall_pressure", cfg.wall_pressure, ("eos", "non-negative"))
     choice("integrator", cfg.integrator, ("leapfrog",))
     choice("timestep", cfg.timestep, ("adaptive", "fixed"))
     choice("front_estimator", cfg.front_estimator, FRONT_ESTIMATORS)

@@ -76,6 +76,10 @@ def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, ma
     pg = pair_geometry(pairs.i, pairs.j, position, kernel, h)
     uij = [velocity[d][pg.i] - velocity[d][pg.j] for d in range(dim)]
     pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
+    if cfg.wall_pressure == "non-negative":
+        # a dummy wall whose continuity density fell below rho0 (fluid receding from it)
+        # would pull fluid onto the wall and hold it there; clamped, walls only push
+        pressure[n_fluid:] = np.maximum(pressure[n_fluid:], 0.0)
     masses = PairWeights.of(pg, mass)
 
     # --- pressure (11) and laminar viscosity (12) ----------------------------------------

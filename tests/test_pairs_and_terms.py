@@ -132,3 +132,33 @@ def test_runs_are_deterministic():
     cfg = resolve("dry-bed-1", dict(dx=0.01, t_end=0.02, snapshot_times=()))
     a, b = simulate(cfg), simulate(cfg)
     assert np.array_equal(a.final_state.position, b.final_state.position)
+
+
+def test_wall_pressure_clamp_only_touches_walls():
+    """'non-negative' clamps the pressure of wall particles (indices >= n_fluid) at 0 and
+    changes nothing else; 'eos' keeps the EOS value (negative where rho < rho0)."""
+    cfg = patch_config(2, kernel="wendland-c2")
+    n = 400
+    pos = random_patch(n, 2, seed=5, dx=cfg.dx)
+    pos = pos[:, np.argsort(pos[0])]  # the 100 right-most particles act as a wall block
+    rng = np.random.default_rng(8)
+    vel = rng.normal(size=(2, n))
+    rho = cfg.rho0 * (1.0 + 0.01 * rng.normal(size=n))  # about half below rho0
+    mass = np.full(n, cfg.rho0 * cfg.dx**2)
+    nf = 300
+    k = make_kernel("wendland-c2", 2)
+    pairs = build_pairs(pos, nf, k.support * cfg.h)
+    eos = compute_rates(dataclasses.replace(cfg, wall_pressure="eos"), k, pairs, pos, vel, rho, mass, nf)
+    clamped = compute_rates(dataclasses.replace(cfg, wall_pressure="non-negative"), k, pairs, pos, vel, rho,
+                            mass, nf)
+    assert (eos.pressure[nf:] < 0).any()
+    np.testing.assert_array_equal(clamped.pressure[:nf], eos.pressure[:nf])
+    np.testing.assert_array_equal(clamped.pressure[nf:], np.maximum(eos.pressure[nf:], 0.0))
+    # fluid particles far from every wall feel exactly the same force
+    near_wall = np.zeros(n, bool)
+    near_wall[pairs.i[pairs.j >= nf]] = True
+    far = ~near_wall[:nf]
+    assert far.any()
+    for d in range(2):
+        np.testing.assert_array_equal(clamped.acceleration[d][:nf][far], eos.acceleration[d][:nf][far])
+        assert not np.array_equal(clamped.acceleration[d][:nf][~far], eos.acceleration[d][:nf][~far])
