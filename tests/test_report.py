@@ -218,3 +218,135 @@ def test_empty_experiment(tiny_cache, tmp_path):
     text = path.read_text()
     _parse(text)
     assert "No completed run" in text
+
+
+# ----------------------------------------------------------------------------- 3D runs
+EXPERIMENT_3D = "tiny3d"
+# a short Yeh-Petroff run (force onset at ~0.35 s, so the impact is in the record) and a very
+# short run of the paper's column layout (force record, not compared with the experiment)
+_RUNS_3D = [
+    ("yp3d-dx050", "yeh-petroff-3d",
+     {"dx": 0.05, "t_end": 0.4, "sample_interval": 0.005, "snapshot_times": (0.0, 0.2, 0.4)},
+     {"case": "yeh-petroff-3d"}),
+    ("col3d-dx060", "column-3d",
+     {"dx": 0.06, "t_end": 0.05, "sample_interval": 0.005, "snapshot_times": (0.0, 0.05)},
+     {"case": "column-3d"}),
+]
+
+
+def _build_twice(name, cache, out):
+    """Two builds of the same report without the solver; the HTML of both and the bytes of
+    every figure file of the first."""
+    import sphval.runner as runner
+    import sphval.simulation as sim
+
+    def boom(*a, **k):
+        raise AssertionError("the report must not run the solver")
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(sim, "simulate", boom)
+    mp.setattr(runner, "simulate", boom)
+    try:
+        path = build_report(name, results_dir=cache, out_dir=out)
+        text1 = path.read_text(encoding="utf-8")
+        files1 = {p.name: p.read_bytes() for p in sorted((path.parent / "figures").iterdir())}
+        path = build_report(name, results_dir=cache, out_dir=out)
+        text2 = path.read_text(encoding="utf-8")
+        files2 = {p.name: p.read_bytes() for p in sorted((path.parent / "figures").iterdir())}
+    finally:
+        mp.undo()
+    return path, text1, text2, files1, files2
+
+
+@pytest.fixture(scope="session")
+def cache_3d(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("report_cache_3d")
+    for key, case, over, params in _RUNS_3D:
+        d = root / "runs" / key
+        run_to_directory(resolve(case, over), d, progress=False)
+        compare_run(d)
+        _write_run_json(d, key, case, "completed", None, params, [EXPERIMENT_3D])
+    return root
+
+
+@pytest.fixture(scope="session")
+def report_3d(cache_3d, tmp_path_factory):
+    return _build_twice(EXPERIMENT_3D, cache_3d, tmp_path_factory.mktemp("reports_3d"))
+
+
+def _section(text, anchor):
+    s = text[text.index(f'id="{anchor}"'):]
+    return s[:s.index("</section>")]
+
+
+def test_3d_section_present_and_listed(report_3d):
+    _, text, _, _, _ = report_3d
+    assert '<a href="#impact3d">3D: column impact</a>' in text  # in the navigation
+    sec = _section(text, "impact3d")
+    assert "3D: column impact" in sec
+    for key, case, _o, _p in _RUNS_3D:
+        assert key in sec and case in sec
+    # the alignment of each record is stated
+    assert "force onset" in sec and "bore arrival" in sec
+
+
+def test_no_3d_section_without_3d_runs(report):
+    _, text, _ = report
+    assert 'id="impact3d"' not in text and "#impact3d" not in text
+
+
+def test_3d_images_exist_and_are_png(report_3d):
+    path, text, _, _, _ = report_3d
+    p = _parse(_section(text, "impact3d"))
+    srcs = [s for s in p.imgs if s.endswith(".png")]
+    names = [Path(s).name for s in srcs]
+    for key, case, _o, _p in _RUNS_3D:
+        assert any(n.startswith("views3d_") and key in n for n in names), (key, names)
+    assert "impact3d_yeh_petroff.png" in names and "impact3d_force_history.png" in names
+    for src in srcs:
+        f = path.parent / src
+        assert f.is_file() and f.stat().st_size > 0, src
+        assert f.read_bytes()[:8] == PNG_SIGNATURE
+        img = mpimg.imread(f)
+        assert img.shape[0] > 50 and img.shape[1] > 50
+        assert img[..., :3].std() > 0.01  # not a blank canvas
+        assert f.with_suffix(".svg").is_file()
+    for href in p.links:
+        assert (path.parent / href).is_file(), href
+
+
+def test_3d_impact_table_has_the_runs(report_3d, cache_3d):
+    from sphval.report.html import num
+
+    _, text, _, _, _ = report_3d
+    sec = _section(text, "impact3d")
+    assert "Force on the column" in sec and "Velocity at the probe" in sec
+    tables = " ".join(_parse(sec).table_text)
+    yp, col = _RUNS_3D[0][0], _RUNS_3D[1][0]
+    assert yp in tables and col in tables
+    # the Yeh-Petroff run's numbers from metrics.json, with their alignment stated
+    imp = json.loads((cache_3d / "runs" / yp / "metrics.json").read_text())["impact"]
+    force, vel = imp["force"], imp["velocity"]
+    assert force["onset_sim_s"] is not None and vel["arrival_sim_s"] is not None
+    assert force["alignment"] in tables and vel["alignment"] in tables
+    for v in (force["onset_sim_s"], force["onset_exp_s"], force["peak_sim_N"],
+              force["peak_exp_N"], vel["arrival_sim_s"]):
+        assert num(v) in tables
+    # the column run is not the Yeh-Petroff layout: listed with the reason
+    reason = json.loads((cache_3d / "runs" / col / "metrics.json").read_text())["impact"]["reason"]
+    assert reason and reason in tables
+
+
+def test_3d_citations(report_3d):
+    _, text, _, _, _ = report_3d
+    prov = _section(text, "provenance")
+    assert "yeh-petroff-force" in prov and "yeh-petroff-velocity" in prov
+    assert "Gomez-Gesteira" in prov
+
+
+def test_3d_deterministic(report_3d):
+    _, text1, text2, files1, files2 = report_3d
+    assert _strip_build_line(text1) == _strip_build_line(text2)
+    assert files1.keys() == files2.keys()
+    for name in files1:
+        assert files1[name] == files2[name], name

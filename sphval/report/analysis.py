@@ -12,11 +12,14 @@ from .data import Run
 
 __all__ = [
     "ConvergenceFamily",
+    "ImpactRecord",
     "convergence_families",
     "diagnostics_summary",
     "fitted_order",
+    "force_record",
     "gci",
     "self_convergence",
+    "velocity_record",
 ]
 
 T_SELF_MAX = 3.0  # self-convergence differences are taken on T <= 3
@@ -229,3 +232,71 @@ def diagnostics_summary(run: Run) -> dict:
                        else _last((mass - mass[0]) / mass[0])),
         "n_samples": 0 if ts is None else int(len(ts)),
     }
+
+
+# ----------------------------------------------------------------------------- 3D impact
+FORCE_COLUMN = "obstacle_force_x_N"
+PROBE_COLUMN = "probe_u_m_per_s"
+
+
+@dataclass
+class ImpactRecord:
+    """One run's force (or probe-velocity) history and how it is aligned with the experiment.
+
+    ``shift`` is the simulated event time (force onset or bore arrival) subtracted from ``t``
+    for the aligned plot; None when the record is not compared with Yeh & Petroff, and then
+    ``reason`` says why.  ``metrics`` is ``impact.force`` / ``impact.velocity`` of
+    metrics.json (None when absent).
+    """
+
+    run: Run
+    t: np.ndarray
+    y: np.ndarray
+    shift: float | None
+    metrics: dict | None
+    reason: str | None
+
+    @property
+    def compared(self) -> bool:
+        return self.shift is not None
+
+
+def _finite_number(v) -> float | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _impact_record(run: Run, column: str, part: str, shift_keys: tuple) -> ImpactRecord | None:
+    t, y = run.t(), run.column(column)
+    if t is None or y is None:
+        return None
+    imp = run.impact
+    m = imp.get(part) if imp else None
+    m = m if isinstance(m, dict) else None
+    shifts = [_finite_number((m or {}).get(k)) for k in shift_keys]
+    shift = shifts[0] if m is not None and all(v is not None for v in shifts) else None
+    if imp is None:
+        reason = "metrics.json has no impact entry"
+    elif imp.get("reason"):
+        reason = str(imp["reason"])
+    elif m is None:
+        reason = f"no {part} comparison in metrics.json"
+    else:
+        reason = m.get("reason")
+        if shift is None and not reason:
+            reason = f"{part} not aligned (no event time in metrics.json)"
+    return ImpactRecord(run, t, y, shift, m, reason)
+
+
+def force_record(run: Run) -> ImpactRecord | None:
+    """The net streamwise force on the column, aligned by the force onsets (simulation's and
+    experiment's) when the run was compared with Yeh & Petroff; None without a force column."""
+    return _impact_record(run, FORCE_COLUMN, "force", ("onset_sim_s", "onset_exp_s"))
+
+
+def velocity_record(run: Run) -> ImpactRecord | None:
+    """The probe velocity, aligned by the simulated bore arrival at the probe when compared
+    with Yeh & Petroff (the experiment's t = 0 is the arrival); None without a probe column."""
+    return _impact_record(run, PROBE_COLUMN, "velocity", ("arrival_sim_s",))

@@ -10,7 +10,14 @@ from pathlib import Path
 from ..reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
 from ..runner import environment
 from . import figures as F
-from .analysis import convergence_families, diagnostics_summary, gci, self_convergence
+from .analysis import (
+    convergence_families,
+    diagnostics_summary,
+    force_record,
+    gci,
+    self_convergence,
+    velocity_record,
+)
 from .data import Run, fmt_value, params_label, scan_runs, sort_key, sweep_axes
 from .html import Table, details, esc, figure_html, json_block, num, page
 
@@ -308,6 +315,106 @@ def _snapshot_section(fw, completed) -> str:
     return "\n".join(out) + notes
 
 
+def _impact_tables(forces, velocities, axes) -> str:
+    """Force and probe-velocity metrics (metrics.json ``impact``) per 3D run."""
+    by_key = lambda rec: sort_key(rec.run, axes)  # noqa: E731
+    out = []
+    if forces:
+        t = Table(["run", "key", "case", "alignment", "onset sim [s]", "onset exp [s]",
+                   "peak sim [N]", "peak exp [N]", "peak ratio sim/exp",
+                   "peak after onset sim [s]", "peak after onset exp [s]",
+                   "quasi-steady window after onset [s]", "quasi-steady sim [N]",
+                   "quasi-steady exp [N]", "quasi-steady ratio", "note"],
+                  left=(0, 1, 2, 3, 15))
+        for rec in sorted(forces, key=by_key):
+            r, m = rec.run, rec.metrics or {}
+            cells = [esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(r.case)]
+            if rec.compared:
+                w = m.get("quasi_steady_window_after_onset_s")
+                wtxt = "–" if not w else f"{num(w[0], 'g')}–{num(w[1], 'g')}"
+                why = m.get("reason")
+                cells += [esc(m.get("alignment") or "force onset at t = 0"),
+                          num(m.get("onset_sim_s")), num(m.get("onset_exp_s")),
+                          num(m.get("peak_sim_N")), num(m.get("peak_exp_N")),
+                          num(m.get("peak_ratio")), num(m.get("peak_time_after_onset_sim_s")),
+                          num(m.get("peak_time_after_onset_exp_s")), wtxt,
+                          num(m.get("quasi_steady_sim_N"), reason=why),
+                          num(m.get("quasi_steady_exp_N")),
+                          num(m.get("quasi_steady_ratio"), reason=why), esc(why or "")]
+            else:
+                cells += ["not compared (time from release)"] + ["–"] * 11 \
+                    + [esc(rec.reason or "not compared")]
+            t.row(cells)
+        out.append("<h3>Force on the column</h3>" + t.html())
+    if velocities:
+        t = Table(["run", "key", "case", "alignment", "arrival sim [s]", "RMS Δu [m/s]",
+                   "max |Δu| [m/s]", "bias sim − exp [m/s]", "points used / total", "note"],
+                  left=(0, 1, 2, 3, 9))
+        for rec in sorted(velocities, key=by_key):
+            r, m = rec.run, rec.metrics or {}
+            cells = [esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(r.case)]
+            if rec.compared:
+                why = m.get("reason")
+                used = (f"{num(m.get('n_used'))} / {num(m.get('n_total'))}"
+                        if m.get("n_total") is not None else "–")
+                cells += [esc(m.get("alignment") or "bore arrival at t = 0"),
+                          num(m.get("arrival_sim_s")),
+                          num(m.get("rms_m_per_s"), reason=why),
+                          num(m.get("max_abs_m_per_s"), reason=why),
+                          num(m.get("bias_m_per_s"), reason=why), used, esc(why or "")]
+            else:
+                cells += ["not compared"] + ["–"] * 5 + [esc(rec.reason or "not compared")]
+            t.row(cells)
+        out.append("<h3>Velocity at the probe</h3>" + t.html())
+    return "\n".join(out)
+
+
+def _impact3d_section(fw, runs3d: list[Run], axes, cites: set) -> str:
+    """3D runs: side and top views of the snapshots, force on the column and probe
+    velocity against Yeh & Petroff, and their metrics."""
+    out = ["<p>3D runs (config <code>dim = 3</code>). Side and top views of the particle "
+           "snapshots in the layout of the paper's Figs. 8 and 9, then the bore's impact on "
+           "the column. <b>Alignment.</b> The simulation releases the water instantly at "
+           "t = 0, but neither experimental record starts at the release: the Yeh &amp; "
+           "Petroff force record's t = 0 is only approximately the release (its data file: "
+           "the force rises about 0.35 s later), and their velocity record's t = 0 is the "
+           "bore's arrival at the probe (x = 0.814 m). Each record is therefore aligned by its own event: the <b>force</b> of "
+           "simulation and experiment are each shifted so that their force onset (first time "
+           "the 0.02 s moving average reaches 25 % of its peak) is at t = 0; the simulated "
+           "<b>probe velocity</b> is shifted so that its bore arrival (first wet sample) is "
+           "at t = 0, the experiment's own origin. Only runs in the Yeh &amp; Petroff layout "
+           "are compared; other 3D runs (e.g. <code>column-3d</code>, the paper's layout) "
+           "show their force against the time from release, without the experiment, and the "
+           "tables give the reason.</p>"]
+    for r in runs3d:
+        if not r.snapshot_paths():
+            continue
+        fig = F.snapshot_figure(fw, f"views3d_{_slug(r.case)}_{_slug(r.key)}", r,
+                                max_panels=5)
+        if fig is not None:
+            title = r.case if r.label == r.case else f"{r.case}: {r.label}"
+            out.append(f"<h3>{esc(title)} (<span class='mono'>{esc(r.key)}</span>)</h3>"
+                       + _fig_block(fig))
+    forces = [rec for rec in (force_record(r) for r in runs3d) if rec is not None]
+    velocities = [rec for rec in (velocity_record(r) for r in runs3d) if rec is not None]
+    figs = [F.impact_comparison_figure(fw, "impact3d_yeh_petroff", forces, velocities),
+            F.force_history_figure(fw, "impact3d_force_history", forces)]
+    figs = [f for f in figs if f is not None]
+    if figs or forces or velocities:
+        out.append("<h3>Force on the column and probe velocity</h3>")
+    for fig in figs:
+        cites.update(fig.citations)
+        out.append(_fig_block(fig))
+    tables = _impact_tables(forces, velocities, axes)
+    if tables:
+        out.append("<p>Impact metrics from each run's metrics.json (sphval.impact), peaks "
+                   "and levels of the 0.02 s moving average; ‘–’ where not available "
+                   "(hover for the reason).</p>" + tables)
+    else:
+        out.append("<p>No 3D run has a force or probe-velocity record.</p>")
+    return "\n".join(out)
+
+
 def _diagnostics_section(fw, completed, axes) -> str:
     rs = sorted(completed, key=lambda r: sort_key(r, axes))
     out = [_fig_block(F.diagnostics_figure(fw, "diagnostics", rs))]
@@ -407,6 +514,12 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
         cites.add(PRIMARY_FRONT_REFERENCE)
     if any((r.metrics or {}).get("height") for r in completed):
         cites.add(HEIGHT_REFERENCE)
+    runs3d = [r for r in completed if r.dim == 3]
+    for r in runs3d:
+        for part in ("force", "velocity"):
+            ref = ((r.impact or {}).get(part) or {}).get("reference")
+            if ref in (F.FORCE_REFERENCE, F.VELOCITY_REFERENCE):
+                cites.add(ref)
 
     sections = [("runs", "Runs", _runs_section(completed, failed, unfinished, axes, results_dir))]
     if completed:
@@ -424,6 +537,11 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
             ("effects", "Effects of the swept parameters", _effects_section(fw, completed)),
             ("height", "Residual column height", _height_section(fw, completed, cites)),
             ("snapshots", "Snapshots", _snapshot_section(fw, completed)),
+        ]
+        if runs3d:
+            sections.append(("impact3d", "3D: column impact",
+                             _impact3d_section(fw, runs3d, caxes, cites)))
+        sections += [
             ("diagnostics", "Diagnostics", _diagnostics_section(fw, completed, caxes)),
         ]
     else:
@@ -438,8 +556,10 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
     stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
     build_line = f"{BUILD_PREFIX}{stamp} in {time.perf_counter() - t0:.1f} s."
     intro = (f"<p>Validation report of experiment <b>{esc(name)}</b>: SPH dam-break runs "
-             "against Martin &amp; Moyce (1952) and the shallow-water solutions. Figures are PNG "
-             "with an SVG beside each ([vector] links).</p>")
+             "against Martin &amp; Moyce (1952) and the shallow-water solutions"
+             + (", 3D runs also against the Yeh &amp; Petroff bore-impact experiment"
+                if runs3d else "")
+             + ". Figures are PNG with an SVG beside each ([vector] links).</p>")
     text = page(f"sphval report: {name}", build_line, sections, intro)
     index = report_dir / "index.html"
     tmp = index.with_name("index.html.tmp")

@@ -123,6 +123,20 @@ class Run:
         return None if v is None else float(v)
 
     @property
+    def dim(self) -> int:
+        """Spatial dimension of the run (config ``dim``; 2 when absent or unreadable)."""
+        try:
+            return int(self.config.get("dim", 2) or 2)
+        except (TypeError, ValueError):
+            return 2
+
+    @property
+    def impact(self) -> dict | None:
+        """``metrics.json``'s ``impact`` entry (force/velocity vs Yeh & Petroff), or None."""
+        imp = (self.metrics or {}).get("impact")
+        return imp if isinstance(imp, dict) else None
+
+    @property
     def default_estimator(self) -> str:
         m = self.metrics or {}
         return str(m.get("default_estimator") or self.config.get("front_estimator")

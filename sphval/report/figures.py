@@ -30,7 +30,13 @@ from ..nondim import (  # noqa: E402
     martin_moyce_time_to_seconds,
 )
 from ..reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, load_reference  # noqa: E402
-from .analysis import ConvergenceFamily, diagnostics_summary, fitted_order  # noqa: E402
+from ..impact import QUASI_STEADY_WINDOW_S, moving_average  # noqa: E402
+from .analysis import (  # noqa: E402
+    ConvergenceFamily,
+    ImpactRecord,
+    diagnostics_summary,
+    fitted_order,
+)
 from .data import Run, fmt_value, params_label, value_sort_key  # noqa: E402
 
 __all__ = ["Figure", "FigureWriter", "OKABE_ITO"]
@@ -395,9 +401,17 @@ def parameter_figure(fw: FigureWriter, stem: str, runs: list[Run], axis: str,
 
 
 # ----------------------------------------------------------------------------- snapshots
+MAX_POINTS_3D = 30000  # fluid particles drawn per 3D panel at most (a fixed random subset)
+SUBSAMPLE_SEED = 20040101  # seed of that subset: the same particles on every rebuild
+COLUMN_GREY = "0.55"
+
+
 def _load_snapshot(path: Path):
     with np.load(path) as z:
-        return {k: z[k] for k in ("t", "position", "velocity", "kind", "dim")}
+        snap = {k: z[k] for k in ("t", "position", "velocity", "kind", "dim")}
+        if "dx" in z.files:
+            snap["dx"] = z["dx"]
+        return snap
 
 
 def _pick(items: list, n: int) -> list:
@@ -433,13 +447,18 @@ def _draw_snapshot(ax, snap, run: Run, vmax: float, size: float):
     return sc
 
 
-def snapshot_figure(fw: FigureWriter, stem: str, run: Run, max_panels: int = 4):
+def snapshot_figure(fw: FigureWriter, stem: str, run: Run, max_panels: int = 4,
+                    max_points: int = MAX_POINTS_3D):
+    """Particle snapshots of ``run``: 2D, one x-z panel per time with the shallow-water
+    depth; 3D, a side (x-z) and a top (x-y) view per time (see :func:`snapshot_views_3d`)."""
     paths = _pick(run.snapshot_paths(), max_panels)
     if not paths:
         return None
     snaps = [_load_snapshot(p) for p in paths]
+    if int(snaps[0]["dim"]) == 3:
+        return snapshot_views_3d(fw, stem, run, snaps, max_points)
     if int(snaps[0]["dim"]) != 2:
-        fw.notes.append(f"{run.label}: snapshots are 3D; particle plots are drawn for 2D only")
+        fw.notes.append(f"{run.label}: snapshots have dim = {int(snaps[0]['dim'])}; not drawn")
         return None
     vmax = max(float(np.sqrt(np.sum(s["velocity"][:, s["kind"] == 0] ** 2, axis=0)).max(initial=0))
                for s in snaps) or 1.0
@@ -464,6 +483,338 @@ def snapshot_figure(fw: FigureWriter, stem: str, run: Run, max_panels: int = 4):
     return fw.save(fig, stem, f"{run.case}, {run.label}: fluid particles coloured by speed, "
                    f"walls grey; dashed: {model} depth profile at the same time (gate at "
                    f"x = a = {run.a:g} m).")
+
+
+# ----------------------------------------------------------------------------- 3D views
+
+
+def _speed(snap) -> np.ndarray:
+    fl = snap["kind"] == 0
+    return np.sqrt(np.sum(snap["velocity"][:, fl] ** 2, axis=0))
+
+
+def obstacle_box(run: Run, snap=None) -> tuple[float, float, float, float, float] | None:
+    """The column as (x0, x1, y0, y1, height) [m]: from the config's ``obstacle_*`` keys
+    (height = ``tank_height``), else from the extent of the snapshot's kind == 2 particles
+    (widened by dx/2); None without a column."""
+    c = run.config
+    keys = ("obstacle_x0", "obstacle_x1", "obstacle_y0", "obstacle_y1")
+    try:
+        x0, x1, y0, y1 = (float(c[k]) for k in keys)
+        if x1 > x0 and y1 > y0:
+            top = c.get("tank_height")
+            if top is None and snap is not None and (snap["kind"] == 2).any():
+                top = float(snap["position"][2, snap["kind"] == 2].max())
+            if top is not None:
+                return x0, x1, y0, y1, float(top)
+    except (KeyError, TypeError, ValueError):
+        pass
+    if snap is None or not (snap["kind"] == 2).any():
+        return None
+    pos = snap["position"][:, snap["kind"] == 2]
+    half = 0.5 * float(snap.get("dx", run.dx or 0.0) or 0.0)
+    lo, hi = pos.min(axis=1) - half, pos.max(axis=1) + half
+    top = float(c.get("tank_height", hi[2]))
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]), top
+
+
+def _subsample(n: int, max_points: int) -> np.ndarray:
+    """Indices of at most ``max_points`` of ``n`` items: all, or a fixed random subset."""
+    if n <= max_points:
+        return np.arange(n)
+    rng = np.random.default_rng(SUBSAMPLE_SEED)
+    return np.sort(rng.choice(n, size=max_points, replace=False))
+
+
+def _tank_extent(run: Run, snaps) -> tuple[float, float, float]:
+    """(length, width, height) of the tank [m], from the config or the particles."""
+    c = run.config
+    fl = [s["position"][:, s["kind"] == 0] for s in snaps]
+    hi = np.max([f.max(axis=1) for f in fl if f.size], axis=0) if any(f.size for f in fl) \
+        else np.ones(3)
+    return (float(c.get("tank_length", hi[0])), float(c.get("tank_width", hi[1])),
+            float(c.get("tank_height", hi[2])))
+
+
+def _draw_view(ax, snap, idx, box, tank, view: str, vmax: float, size: float):
+    """One 3D view of the fluid particles ``idx``: ``view='side'`` projects on x-z with the
+    nearer (smaller y) particles on top and the column hiding what is behind it;
+    ``view='top'`` projects on x-y with the higher particles on top."""
+    from matplotlib.patches import Rectangle
+
+    L, W, Ht = tank
+    fl = snap["kind"] == 0
+    pos = snap["position"][:, fl][:, idx]
+    speed = _speed(snap)[idx]
+    if view == "side":
+        order = np.argsort(-pos[1], kind="stable")  # far (large y) first
+        h, v, depth = pos[0][order], pos[2][order], pos[1][order]
+        speed = speed[order]
+        behind = np.zeros(h.size, bool) if box is None else depth > box[3]
+        ax.plot([0, 0, L, L], [Ht, 0, 0, Ht], color="black", lw=1.0, zorder=4)
+        if box is not None:
+            ax.add_patch(Rectangle((box[0], 0.0), box[1] - box[0], box[4], facecolor=COLUMN_GREY,
+                                   edgecolor="0.25", lw=0.8, zorder=2))
+        for sel, z in ((behind, 1), (~behind, 3)):  # behind the column, then the rest
+            sc = ax.scatter(h[sel], v[sel], s=size, c=speed[sel], vmin=0.0, vmax=vmax,
+                            cmap="viridis", linewidths=0, rasterized=True, zorder=z)
+        ax.set_ylim(-0.02 * Ht, 1.02 * Ht)
+        ax.set_ylabel("z [m]")
+    else:
+        order = np.argsort(pos[2], kind="stable")  # low first: the free surface on top
+        h, v, speed = pos[0][order], pos[1][order], speed[order]
+        ax.add_patch(Rectangle((0.0, 0.0), L, W, facecolor="none", edgecolor="black", lw=1.0,
+                               zorder=4))
+        sc = ax.scatter(h, v, s=size, c=speed, vmin=0.0, vmax=vmax, cmap="viridis",
+                        linewidths=0, rasterized=True, zorder=1)
+        if box is not None:
+            ax.add_patch(Rectangle((box[0], box[2]), box[1] - box[0], box[3] - box[2],
+                                   facecolor=COLUMN_GREY, edgecolor="0.25", lw=0.8, zorder=3))
+        ax.set_ylim(-0.02 * W, 1.02 * W)
+        ax.set_ylabel("y [m]")
+    ax.set_xlim(-0.02 * L, 1.02 * L)
+    ax.set_aspect("equal")
+    ax.grid(False)
+    return sc
+
+
+def snapshot_views_3d(fw: FigureWriter, stem: str, run: Run, snaps: list,
+                      max_points: int = MAX_POINTS_3D) -> Figure | None:
+    """Side (x-z) and top (x-y) views of a 3D run's fluid particles, one row per snapshot,
+    coloured by speed with one shared colour bar; column grey, tank outline black (the
+    layout of the paper's Figs. 8 and 9).  At most ``max_points`` particles per panel."""
+    snaps = [s for s in snaps if (s["kind"] == 0).any()]
+    if not snaps:
+        return None
+    box = obstacle_box(run, snaps[0])
+    tank = _tank_extent(run, snaps)
+    L, W, Ht = tank
+    vmax = max(float(_speed(s).max(initial=0.0)) for s in snaps) or 1.0
+    n_fluid = int((snaps[0]["kind"] == 0).sum())
+    nrows = len(snaps)
+    width = 10.0
+    panel_w = (width - 2.2) / 2.0  # inches per panel, less labels and the colour bar
+    panel_h = panel_w * max(Ht, W) / L
+    fig, axes = fw.new(nrows, 2, width=width, height=nrows * (panel_h + 0.38) + 0.55,
+                       sharex=True)
+    pts_per_m = panel_w * 72.0 / (1.04 * L)
+    dx = float(snaps[0].get("dx", run.dx or 0.02) or 0.02)
+    sc = None
+    subsampled = False
+    for row, snap in zip(axes, snaps):
+        nf = int((snap["kind"] == 0).sum())
+        idx = _subsample(nf, max_points)
+        subsampled |= idx.size < nf
+        # marker ~0.9 of the drawn particles' spacing (which grows as (N/n)^(1/3))
+        spacing = dx * (nf / max(idx.size, 1)) ** (1.0 / 3.0)
+        size = float(np.clip((0.9 * spacing * pts_per_m) ** 2, 0.2, 40.0))
+        t = float(snap["t"])
+        for ax, view, name in zip(row, ("side", "top"), ("side view, x–z", "top view, x–y")):
+            sc = _draw_view(ax, snap, idx, box, tank, view, vmax, size)
+            ax.set_title(f"t = {t:.3g} s: {name}")
+    for ax in axes[-1, :]:
+        ax.set_xlabel("x [m]")
+    fig.colorbar(sc, ax=axes, label="speed |u| [m/s]", shrink=min(0.9, 1.5 / nrows + 0.3),
+                 aspect=25)
+    times = ", ".join(format(float(s["t"]), ".3g") for s in snaps)
+    col = ("" if box is None else
+           f"the column (x = {box[0]:.3g}–{box[1]:.3g} m, y = {box[2]:.3g}–{box[3]:.3g} m) "
+           "filled grey, ")
+    sub = (f" Each panel draws a fixed random subset of {max_points:,} of the "
+           f"{n_fluid:,} fluid particles (same seed on every build)." if subsampled else
+           f" All {n_fluid:,} fluid particles are drawn.")
+    who = run.case if run.label == run.case else f"{run.case}, {run.label}"
+    return fw.save(fig, stem, f"{who}: 3D snapshots at t = {times} s (the "
+                   f"run's snapshot times, at most {nrows} picked evenly). Left: side view "
+                   "(x–z, seen from y < 0; nearer particles drawn on top, the column hides "
+                   "the water behind it); right: top view (x–y, higher particles on top). "
+                   f"Fluid particles coloured by speed |u| [m/s], one colour scale; {col}"
+                   f"tank outline black (L = {L:.3g} m, W = {W:.3g} m), tank walls not drawn; "
+                   f"equal aspect.{sub}")
+
+
+# ----------------------------------------------------------------------------- 3D impact
+FORCE_REFERENCE = "yeh-petroff-force"
+VELOCITY_REFERENCE = "yeh-petroff-velocity"
+
+
+MAX_GAP_S = 0.03  # a moving-average line is broken where samples are further apart
+
+
+def _broken(t, y, max_gap: float = MAX_GAP_S):
+    """(t, y) with a NaN inserted wherever consecutive times differ by more than
+    ``max_gap``: a line is not drawn across a data gap (a dry probe, a digitisation gap)."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.size < 2:
+        return t, y
+    cut = np.nonzero(np.diff(t) > max_gap)[0] + 1
+    return (np.insert(t, cut, np.nan), np.insert(y, cut, np.nan))
+
+
+def _raw_and_smooth(ax, t, y, st, label):
+    """The raw record thin and light (NaN = gap), its moving average (sphval.impact) bold."""
+    ax.plot(t, y, color=st["color"], lw=0.6, alpha=0.4, zorder=2, label=f"{label} (raw)")
+    ts, ys = moving_average(t, y)
+    ax.plot(*_broken(ts, ys), zorder=3, label=f"{label} (moving average)", **st)
+    return ys
+
+
+def _clip_ylim(ax, smooth_hi, raw_hi, smooth_lo, raw_lo) -> bool:
+    """Limits that show the smoothed curves fully; raw samples further than half their range
+    above (a quarter below) are cut off.
+    Returns True when something was clipped."""
+    hi = max(smooth_hi, 0.0) * 1.12
+    lo = min(smooth_lo, 0.0) * 1.12
+    span = hi - lo
+    if span < 1e-6 and max(abs(raw_hi), abs(raw_lo)) < 1e-6:  # an all-zero record
+        ax.set_ylim(-1.0, 1.0)
+        return False
+    if span < 1e-6:
+        hi, lo = max(raw_hi, 0.0), min(raw_lo, 0.0)
+        span = hi - lo
+    top = raw_hi if raw_hi <= hi + 0.5 * span else hi + 0.5 * span
+    bot = raw_lo if raw_lo >= lo - 0.25 * span else lo - 0.25 * span
+    ax.set_ylim(min(bot, lo) - 0.03 * span, max(top, hi) + 0.03 * span)
+    return top < raw_hi or bot > raw_lo
+
+
+def _finite_max(arrs, default=0.0):
+    vals = [float(np.nanmax(a)) for a in arrs if a is not None and np.isfinite(a).any()]
+    return max(vals) if vals else default
+
+
+def _finite_min(arrs, default=0.0):
+    vals = [float(np.nanmin(a)) for a in arrs if a is not None and np.isfinite(a).any()]
+    return min(vals) if vals else default
+
+
+def impact_comparison_figure(fw: FigureWriter, stem: str, forces: list[ImpactRecord],
+                             velocities: list[ImpactRecord]) -> Figure | None:
+    """(a) force on the column after the force onset and (b) probe velocity after the bore
+    arrival, simulation (raw and moving average) against Yeh & Petroff, for the records that
+    were compared (``record.compared``)."""
+    forces = [r for r in forces if r.compared]
+    velocities = [r for r in velocities if r.compared]
+    if not forces and not velocities:
+        return None
+    keys = sorted({r.run.key for r in forces + velocities},
+                  key=lambda k: next(r.run.label for r in forces + velocities if r.run.key == k))
+    cidx = {k: i for i, k in enumerate(keys)}
+    npan = int(bool(forces)) + int(bool(velocities))
+    fig, axes = fw.new(1, npan, width=6.0 * npan, height=4.4)
+    panels = list(axes.flat)
+    cites = []
+    clipped = False
+    if forces:
+        ax = panels.pop(0)
+        ref = load_reference(FORCE_REFERENCE)
+        cites.append(FORCE_REFERENCE)
+        onset_exp = float(forces[0].metrics["onset_exp_s"])
+        t_hi = max(float(np.nanmax(r.t)) - r.shift for r in forces)
+        w = (forces[0].metrics or {}).get("quasi_steady_window_after_onset_s") \
+            or list(QUASI_STEADY_WINDOW_S)
+        t_hi = max(t_hi, float(w[1])) + 0.05
+        t_lo = -0.15
+        ax.axvspan(float(w[0]), float(w[1]), color="0.88", zorder=0,
+                   label=f"quasi-steady window ({float(w[0]):g}–{float(w[1]):g} s)")
+        te = ref.x - onset_exp
+        m = (te >= t_lo) & (te <= t_hi)
+        ax.plot(te[m], ref.y[m], "o", ms=2.5, color="black", alpha=0.45, mew=0, zorder=2,
+                label="Yeh & Petroff (digitised)")
+        ts_e, ys_e = moving_average(te, ref.y)
+        me = (ts_e >= t_lo) & (ts_e <= t_hi)
+        ax.plot(*_broken(ts_e[me], ys_e[me]), color="black", lw=1.6, zorder=4,
+                label="Yeh & Petroff (moving average)")
+        smooth = [ys_e[me]]
+        raw = [ref.y[m]]
+        for r in sorted(forces, key=lambda r: cidx[r.run.key]):
+            tt = r.t - r.shift
+            sel = (tt >= t_lo) & (tt <= t_hi)
+            ys = _raw_and_smooth(ax, tt[sel], r.y[sel], style(cidx[r.run.key]), r.run.label)
+            smooth.append(ys)
+            raw.append(r.y[sel])
+        clipped |= _clip_ylim(ax, _finite_max(smooth), _finite_max(raw), _finite_min(smooth),
+                              _finite_min(raw))
+        ax.axhline(0.0, color="0.4", lw=0.6, zorder=1)
+        ax.set_xlim(t_lo, t_hi)
+        ax.set_xlabel("t − t_onset [s] (force onset of each record at 0)")
+        ax.set_ylabel("streamwise force on the column F_x [N]")
+        ax.set_title("(a) force on the column")
+        ax.legend(loc="upper right", fontsize=8)
+    if velocities:
+        ax = panels.pop(0)
+        ref = load_reference(VELOCITY_REFERENCE)
+        cites.append(VELOCITY_REFERENCE)
+        t_hi = max(max(float(np.nanmax(r.t)) - r.shift for r in velocities),
+                   float(ref.x.max())) + 0.05
+        t_lo = -0.1
+        ax.plot(ref.x, ref.y, "o", ms=3, color="black", alpha=0.55, mew=0, zorder=2,
+                label="Yeh & Petroff (digitised)")
+        ts_e, ys_e = moving_average(ref.x, ref.y)
+        ax.plot(*_broken(ts_e, ys_e), color="black", lw=1.6, zorder=4,
+                label="Yeh & Petroff (moving average)")
+        smooth, raw = [ys_e], [ref.y]
+        for r in sorted(velocities, key=lambda r: cidx[r.run.key]):
+            tt = r.t - r.shift
+            sel = (tt >= t_lo) & (tt <= t_hi)
+            smooth.append(_raw_and_smooth(ax, tt[sel], r.y[sel], style(cidx[r.run.key]),
+                                          r.run.label))
+            raw.append(r.y[sel])
+        clipped |= _clip_ylim(ax, _finite_max(smooth), _finite_max(raw), _finite_min(smooth),
+                              _finite_min(raw))
+        ax.axhline(0.0, color="0.4", lw=0.6, zorder=1)
+        ax.set_xlim(t_lo, t_hi)
+        ax.set_xlabel("t − t_arrival [s] (bore arrival at the probe at 0)")
+        ax.set_ylabel("streamwise velocity at the probe u [m/s]")
+        ax.set_title("(b) probe velocity")
+        ax.legend(loc="upper right", fontsize=8)
+    parts = []
+    if forces:
+        parts.append("(a) net streamwise force on the column against time after the force "
+                     "onset, each record shifted by its own onset (first time the moving "
+                     "average reaches 25 % of its peak; simulation and experiment onsets in "
+                     "the table below); the quasi-steady window of the metric shaded")
+    if velocities:
+        parts.append("(b) streamwise velocity at the probe against time after the bore "
+                     "arrival: the simulation shifted by its first wet sample, the "
+                     "experiment's t = 0 already is the arrival")
+    cap = ("Bore impact on the column against Yeh & Petroff: " + "; ".join(parts)
+           + ". Simulation raw thin and light, its centred moving average (0.02 s, "
+           "sphval.impact) bold; experiment digitised points and the same moving average "
+           "(black).")
+    if clipped:
+        cap += " Raw spikes far beyond the smoothed curves are cut off by the axes."
+    return fw.save(fig, stem, cap, cites)
+
+
+def force_history_figure(fw: FigureWriter, stem: str, forces: list[ImpactRecord]) -> Figure | None:
+    """Force on the column against the time from release for 3D runs with a force record
+    but no Yeh & Petroff comparison (e.g. the paper's column-3d layout)."""
+    forces = [r for r in forces if not r.compared]
+    if not forces:
+        return None
+    fig, axes = fw.new(1, 1, width=7.0, height=3.8)
+    ax = axes[0, 0]
+    smooth, raw = [], []
+    for i, r in enumerate(sorted(forces, key=lambda r: (r.run.label, r.run.key))):
+        smooth.append(_raw_and_smooth(ax, r.t, r.y, style(i), r.run.label))
+        raw.append(r.y)
+    clipped = _clip_ylim(ax, _finite_max(smooth), _finite_max(raw), _finite_min(smooth),
+                         _finite_min(raw))
+    ax.axhline(0.0, color="0.4", lw=0.6, zorder=1)
+    ax.set_xlim(0.0, max(float(np.nanmax(r.t)) for r in forces))
+    ax.set_xlabel("t [s] from release")
+    ax.set_ylabel("streamwise force on the column F_x [N]")
+    ax.set_title("force on the column (not compared with the experiment)")
+    ax.legend(loc="upper right", fontsize=8)
+    cap = ("Net streamwise force of the fluid on the column's wall particles against the "
+           "time from release, raw (thin, light) and its centred moving average (0.02 s). "
+           "Not compared with Yeh & Petroff: "
+           + "; ".join(f"{r.run.label}: {r.reason}" for r in forces if r.reason) + ".")
+    if clipped:
+        cap += " Raw spikes far beyond the smoothed curve are cut off by the axes."
+    return fw.save(fig, stem, cap)
 
 
 def snapshot_gif(fw: FigureWriter, stem: str, run: Run, max_frames: int = 20) -> str | None:
