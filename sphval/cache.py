@@ -21,13 +21,13 @@ import hashlib
 import json
 import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from . import __version__
+from .atomic import write_atomic, write_text_atomic
 from .config import SimConfig
 
 SOLVER_SCHEMA = 1  # bump when the solver's results change without a version bump
@@ -58,21 +58,6 @@ def run_key(cfg: SimConfig | dict, version: str | None = None,
         "solver_schema": SOLVER_SCHEMA if schema is None else schema,
     }, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(payload.encode("utf-8")).hexdigest()[:16]
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def _pid_alive(pid: int) -> bool:
@@ -257,18 +242,8 @@ class ResultStore:
         frame = pd.DataFrame(rows)
         if frame.empty:
             frame = pd.DataFrame(columns=columns)
-        fd, tmp = tempfile.mkstemp(prefix=".index.", suffix=".csv.tmp", dir=self.root)
-        os.close(fd)
-        try:
-            frame.to_csv(tmp, index=False, float_format="%.9g")
-            os.replace(tmp, self.index_path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        return self.index_path
+        return write_atomic(self.index_path,
+                            lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
 
 
 def _read_json(path: Path) -> dict:

@@ -27,10 +27,8 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from . import impact
+from .atomic import write_text_atomic
 from . import metrics as M
 from .analytical import ritter_front_position, stoker_front_position, stoker_state
 from .nondim import (
@@ -151,19 +150,7 @@ def _jsonable(obj: Any) -> Any:
 
 
 def _write_json_atomic(path: Path, data: dict) -> None:
-    """Write JSON to a temporary file in the same folder, then os.replace it into place."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2, sort_keys=False, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    write_text_atomic(path, json.dumps(data, indent=2, sort_keys=False, allow_nan=False) + "\n")
 
 
 # ----------------------------------------------------------------------------- compare

@@ -41,7 +41,6 @@ def find_pairs(position: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndar
 
 def brute_force_pairs(position: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
     """O(N^2) reference for :func:`find_pairs` (tests only)."""
-    n = position.shape[1]
     diff = position[:, :, None] - position[:, None, :]
     r2 = np.einsum("dij,dij->ij", diff, diff)
     i, j = np.nonzero(np.triu(r2 < radius * radius, k=1))

@@ -7,7 +7,6 @@ into place, so a reader never sees a half-written file.
 from __future__ import annotations
 
 import json
-import os
 import platform
 import subprocess
 from pathlib import Path
@@ -17,6 +16,7 @@ import pandas as pd
 import scipy
 
 from . import __version__
+from .atomic import write_atomic, write_text_atomic
 from .config import SimConfig
 from .simulation import Progress, SimulationResult, simulate
 
@@ -51,22 +51,19 @@ def environment() -> dict:
     }
 
 
-def write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def save_snapshot(directory: Path, index: int, state, pressure, kind, cfg: SimConfig) -> Path:
     """One particle snapshot as NPZ (positions, velocities, density, pressure, kind)."""
     directory.mkdir(parents=True, exist_ok=True)
-    path = directory / f"snapshot_{index:04d}.npz"
-    tmp = directory / f"snapshot_{index:04d}.tmp.npz"
-    np.savez_compressed(tmp, t=state.t, step=state.step, position=state.position,
-                        velocity=state.velocity, density=state.density, pressure=pressure,
-                        kind=kind, dx=cfg.dx, dim=cfg.dim)
-    os.replace(tmp, path)
-    return path
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:  # a file object: numpy would append .npz to a name
+            np.savez_compressed(fh, t=state.t, step=state.step, position=state.position,
+                                velocity=state.velocity, density=state.density,
+                                pressure=pressure, kind=kind, dx=cfg.dx, dim=cfg.dim)
+
+    return write_atomic(directory / f"snapshot_{index:04d}.npz", write)
 
 
 def save_vtk_snapshot(directory: Path, index: int, state, pressure, kind) -> Path:
@@ -85,11 +82,8 @@ def save_vtk_snapshot(directory: Path, index: int, state, pressure, kind) -> Pat
         "density": np.asarray(state.density, dtype=float),
         "kind": np.asarray(kind, dtype=np.int32),
     })
-    path = directory / f"snapshot_{index:04d}.vtu"
-    tmp = directory / f"snapshot_{index:04d}.tmp.vtu"
-    meshio.write(tmp, mesh, file_format="vtu")
-    os.replace(tmp, path)
-    return path
+    return write_atomic(directory / f"snapshot_{index:04d}.vtu",
+                        lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
 
 
 def write_pvd(directory: Path, times: dict[int, float]) -> Path:
@@ -99,8 +93,7 @@ def write_pvd(directory: Path, times: dict[int, float]) -> Path:
     text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
             f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n")
     path = directory / "snapshots.pvd"
-    write_atomic(path, text)
-    return path
+    return write_text_atomic(path, text)
 
 
 def result_meta(result: SimulationResult) -> dict:
@@ -133,7 +126,7 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "config.json", cfg.to_json() + "\n")
+    write_text_atomic(out / "config.json", cfg.to_json() + "\n")
     snaps = out / "snapshots"
 
     vtk_times: dict[int, float] = {}
@@ -149,9 +142,7 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
     if vtk_times:
         write_pvd(snaps, vtk_times)
     frame = pd.DataFrame(result.rows)
-    tmp = out / "timeseries.csv.tmp"
-    frame.to_csv(tmp, index=False, float_format="%.9g")
-    os.replace(tmp, out / "timeseries.csv")
+    write_atomic(out / "timeseries.csv", lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
     meta = result_meta(result)
-    write_atomic(out / "meta.json", json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    write_text_atomic(out / "meta.json", json.dumps(meta, indent=2, sort_keys=True) + "\n")
     return meta

@@ -6,7 +6,6 @@ import pytest
 from sphval.config import resolve
 from sphval.geometry import OBSTACLE, initial_state, tank_geometry
 from sphval.kernels import KERNELS, make_kernel
-from sphval.neighbours import build_pairs
 from sphval.simulation import kernel_for, simulate
 from sphval.walls import outside_count
 

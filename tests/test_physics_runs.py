@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sphval.config import resolve
-from sphval.geometry import FLUID, WALL, tank_geometry
+from sphval.geometry import WALL, tank_geometry
 from sphval.nondim import aspect_ratio_n2, front_position, martin_moyce_time
 from sphval.reference import load_reference
 from sphval.rhs import compute_rates
