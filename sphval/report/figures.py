@@ -9,6 +9,7 @@ nondimensional axes come from :mod:`sphval.nondim`, exact solutions from
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -112,6 +113,30 @@ class FigureWriter:
 
 
 # ----------------------------------------------------------------------------- helpers
+def _wrap_title(text: str, width: int = 44) -> str:
+    """Long parameter lists broken into lines (at spaces) so that they do not overlap."""
+    return textwrap.fill(text, width=width, break_long_words=False, break_on_hyphens=False)
+
+
+def _title_lines(groups) -> int:
+    return max((_wrap_title(title).count("\n") + 1 for title, _ in groups), default=1)
+
+
+def _finish_panel_grid(axes, n_used: int, xlabel: str, ylabel: str) -> None:
+    """Hide unused panels, label the bottom visible panel of each column and the left column."""
+    nrows, ncols = axes.shape
+    for ax in axes.flat[n_used:]:
+        ax.set_visible(False)
+    for c in range(ncols):
+        rows = [r for r in range(nrows) if r * ncols + c < n_used]
+        if rows:
+            ax = axes[rows[-1], c]
+            ax.xaxis.set_tick_params(labelbottom=True)
+            ax.set_xlabel(xlabel)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(ylabel)
+
+
 def _grid(n: int) -> tuple[int, int]:
     ncols = min(n, 3)
     return math.ceil(n / ncols), ncols
@@ -145,8 +170,8 @@ def _colour_index(runs: list[Run], colour_axes: list[str]) -> dict[str, int]:
 
 def _run_legend(run: Run, colour_axes: list[str]) -> str:
     if colour_axes:
-        return ", ".join(f"{a}={fmt_value(run.param(a))}" for a in colour_axes)
-    return run.label
+        return _wrap_title(", ".join(f"{a}={fmt_value(run.param(a))}" for a in colour_axes), 36)
+    return _wrap_title(run.label, 36)
 
 
 def _ritter_Z(T, run: Run):
@@ -201,8 +226,9 @@ def front_panels(fw: FigureWriter, stem: str, runs: list[Run], panel_axes: list[
         return None
     groups = _group(runs, panel_axes)
     nrows, ncols = _grid(len(groups))
-    fig, axes = fw.new(nrows, ncols, width=min(4.2 * ncols, 12.0), height=3.4 * nrows + 0.4,
-                       sharex=True, sharey=True)
+    extra = 0.18 * (_title_lines(groups) - 1)
+    fig, axes = fw.new(nrows, ncols, width=min(4.2 * ncols, 12.0),
+                       height=(3.4 + extra) * nrows + 0.4, sharex=True, sharey=True)
     cidx = _colour_index(runs, colour_axes)
     t_max = max(float(np.nanmax(curves[r.key][0])) for r in runs)
     cites: list[str] = []
@@ -236,15 +262,11 @@ def front_panels(fw: FigureWriter, stem: str, runs: list[Run], panel_axes: list[
         for r in sorted(rs, key=lambda r: (cidx[r.key], r.key)):
             T, Z = curves[r.key]
             ax.plot(T, Z, label=_run_legend(r, colour_axes), **style(cidx[r.key]))
-        ax.set_title(title)
+        ax.set_title(_wrap_title(title), fontsize=9.5)
         ax.set_xlim(0.0, x_hi)
-        ax.legend(loc="upper left", frameon=True)
-    for ax in axes.flat[len(groups):]:
-        ax.set_visible(False)
-    for ax in axes[-1, :]:
-        ax.set_xlabel(T_LABEL if mode == "experiment" else "T = n t√(g/a) (dimensionless)")
-    for ax in axes[:, 0]:
-        ax.set_ylabel(Z_LABEL)
+        ax.legend(loc="upper left", frameon=True, fontsize=7.5)
+    _finish_panel_grid(axes, len(groups),
+                       T_LABEL if mode == "experiment" else "T = n t√(g/a) (dimensionless)", Z_LABEL)
     return fw.save(fig, stem, caption, cites)
 
 
@@ -256,8 +278,9 @@ def height_panels(fw: FigureWriter, stem: str, runs: list[Run], panel_axes, colo
     ref = load_reference(HEIGHT_REFERENCE)
     groups = _group(runs, panel_axes)
     nrows, ncols = _grid(len(groups))
-    fig, axes = fw.new(nrows, ncols, width=min(4.2 * ncols, 12.0), height=3.3 * nrows + 0.4,
-                       sharex=True, sharey=True)
+    extra = 0.18 * (_title_lines(groups) - 1)
+    fig, axes = fw.new(nrows, ncols, width=min(4.2 * ncols, 12.0),
+                       height=(3.3 + extra) * nrows + 0.4, sharex=True, sharey=True)
     cidx = _colour_index(runs, colour_axes)
     tau_max = max(float(np.nanmax(curves[r.key][0])) for r in runs)
     x_hi = max(1.05 * tau_max, float(ref.x.max()) * 1.05)
@@ -266,15 +289,10 @@ def height_panels(fw: FigureWriter, stem: str, runs: list[Run], panel_axes, colo
         for r in sorted(rs, key=lambda r: (cidx[r.key], r.key)):
             tau, H = curves[r.key]
             ax.plot(tau, H, label=_run_legend(r, colour_axes), **style(cidx[r.key]))
-        ax.set_title(title)
+        ax.set_title(_wrap_title(title), fontsize=9.5)
         ax.set_xlim(0.0, x_hi)
-        ax.legend(loc="lower left")
-    for ax in axes.flat[len(groups):]:
-        ax.set_visible(False)
-    for ax in axes[-1, :]:
-        ax.set_xlabel(TAU_LABEL)
-    for ax in axes[:, 0]:
-        ax.set_ylabel(H_LABEL)
+        ax.legend(loc="lower left", fontsize=7.5)
+    _finish_panel_grid(axes, len(groups), TAU_LABEL, H_LABEL)
     return fw.save(fig, stem, "Residual column height at the back wall, H = η/H₀ against "
                    "τ = t√(g/a), with Martin & Moyce (1952) Table 6.", [HEIGHT_REFERENCE])
 
