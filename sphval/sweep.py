@@ -86,6 +86,33 @@ def estimate(cfg: SimConfig) -> Estimate:
 
 
 # ----------------------------------------------------------------------------- worker
+def _exit_when_orphaned(poll_s: float = 1.0) -> None:
+    """In a worker process: exit as soon as the process that started it is gone (a sweep
+    killed with kill -9 leaves no simulation running on)."""
+    import multiprocessing
+    import threading
+
+    if multiprocessing.parent_process() is None:
+        return  # the sweep's own process (jobs = 1)
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sphval-parent-watch", daemon=True).start()
+
+
+def _terminate_workers(pool) -> None:
+    """Stop a ProcessPoolExecutor's running workers now (on Ctrl-C or SIGTERM)."""
+    if hasattr(pool, "terminate_workers"):  # Python >= 3.14
+        pool.terminate_workers()
+        return
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+
+
 def simulate_run(cfg_dict: dict, label: str) -> dict:
     """Simulate one configuration; return status and every file of its run directory.
 
@@ -93,6 +120,8 @@ def simulate_run(cfg_dict: dict, label: str) -> dict:
     traceback in ``error.txt``.
     """
     from .runner import run_to_directory
+
+    _exit_when_orphaned()
 
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix="sphval-run-") as tmp:
@@ -342,6 +371,12 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
                     prog.finished(p, status)
                     if log:
                         log(f"{p.run.label}: {status}")
+    except BaseException:  # Ctrl-C / SIGTERM: unfinished runs stay pending, workers stop now
+        if pool is not None:
+            _terminate_workers(pool)
+            pool.shutdown(wait=False, cancel_futures=True)
+            pool = None
+        raise
     finally:
         prog.close()
         if pool is not None:

@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import pandas as pd
 import pytest
 
@@ -144,3 +151,56 @@ def test_check_command_prints_a_table(tmp_path, capsys, monkeypatch):
     (exp_dir / "bad.toml").write_text('[base]\ndx = 0.01\n[check]\nnope = 1\n')
     assert main(["check", "bad", "--results", str(tmp_path / "res2")]) == 2
     assert not (tmp_path / "res2").exists()
+
+
+SLOW = """
+name = "slow"
+product = { cs = [0.0, 0.12] }
+[base]
+case = "dry-bed-1"
+dx = 0.005
+t_end = 0.25
+"""
+
+
+def _children(pid):
+    out = subprocess.run(["ps", "-ww", "--ppid", str(pid), "-o", "pid=,args="], capture_output=True,
+                         text=True).stdout
+    return [int(line.split()[0]) for line in out.splitlines() if "multiprocessing-fork" in line]
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = Path(f"/proc/{pid}/stat")
+    return not (stat.exists() and stat.read_text().split()[2] == "Z")
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc and ps")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_killed_sweep_stops_its_workers_and_leaves_runs_pending(tmp_path, sig):
+    exp = tmp_path / "slow.toml"
+    exp.write_text(SLOW)
+    results = tmp_path / "results"
+    proc = subprocess.Popen([sys.executable, "-m", "sphval", "sweep", str(exp), "--results",
+                             str(results), "--jobs", "2", "--no-report"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 60
+    workers = []
+    while len(workers) < 2 and time.time() < deadline:
+        time.sleep(0.2)
+        workers = _children(proc.pid)
+    assert len(workers) == 2, proc.communicate(timeout=5)
+    time.sleep(1.0)  # the runs are simulating (each takes > 10 s)
+    proc.send_signal(sig)
+    proc.wait(timeout=20)
+    deadline = time.time() + 10
+    while any(_alive(w) for w in workers) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not any(_alive(w) for w in workers)
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 130
+    store = ResultStore(results)
+    assert store.finished_keys() == []  # nothing half-done is marked complete
