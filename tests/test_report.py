@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import json
 import re
 from html.parser import HTMLParser
@@ -85,8 +87,10 @@ def tiny_cache(tmp_path_factory) -> Path:
     return make_tiny_cache(tmp_path_factory.mktemp("report_cache"))
 
 
-@pytest.fixture(scope="session")
-def report(tiny_cache, tmp_path_factory):
+@contextlib.contextmanager
+def solver_forbidden():
+    """Inside: any call of the solver fails the test (a report must never simulate)."""
+    import sphval.runner as runner
     import sphval.simulation as sim
 
     def boom(*a, **k):
@@ -94,16 +98,21 @@ def report(tiny_cache, tmp_path_factory):
 
     mp = pytest.MonkeyPatch()
     mp.setattr(sim, "simulate", boom)
-    import sphval.runner as runner
     mp.setattr(runner, "simulate", boom)
     try:
+        yield
+    finally:
+        mp.undo()
+
+
+@pytest.fixture(scope="session")
+def report(tiny_cache, tmp_path_factory):
+    with solver_forbidden():
         out = tmp_path_factory.mktemp("reports")
         first = build_report(EXPERIMENT, results_dir=tiny_cache, out_dir=out)
         text1 = first.read_text(encoding="utf-8")
         second = build_report(EXPERIMENT, results_dir=tiny_cache, out_dir=out)
         text2 = second.read_text(encoding="utf-8")
-    finally:
-        mp.undo()
     return first, text1, text2
 
 
@@ -237,24 +246,13 @@ _RUNS_3D = [
 def _build_twice(name, cache, out):
     """Two builds of the same report without the solver; the HTML of both and the bytes of
     every figure file of the first."""
-    import sphval.runner as runner
-    import sphval.simulation as sim
-
-    def boom(*a, **k):
-        raise AssertionError("the report must not run the solver")
-
-    mp = pytest.MonkeyPatch()
-    mp.setattr(sim, "simulate", boom)
-    mp.setattr(runner, "simulate", boom)
-    try:
+    with solver_forbidden():
         path = build_report(name, results_dir=cache, out_dir=out)
         text1 = path.read_text(encoding="utf-8")
         files1 = {p.name: p.read_bytes() for p in sorted((path.parent / "figures").iterdir())}
         path = build_report(name, results_dir=cache, out_dir=out)
         text2 = path.read_text(encoding="utf-8")
         files2 = {p.name: p.read_bytes() for p in sorted((path.parent / "figures").iterdir())}
-    finally:
-        mp.undo()
     return path, text1, text2, files1, files2
 
 
