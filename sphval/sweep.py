@@ -66,6 +66,7 @@ class Estimate:
     n_wall: int
     steps: int
     dim: int = 2
+    reach: float = 3.0  # kernel support radius over dx (the measured table's: 2 x 1.5)
 
     @property
     def particle_steps(self) -> float:
@@ -77,12 +78,16 @@ class Estimate:
 
     @property
     def rate(self) -> float:
-        return nominal_rate(self.dim, self.n_fluid + self.n_wall)
+        """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)."""
+        return nominal_rate(self.dim, self.n_fluid + self.n_wall) * (3.0 / self.reach) ** self.dim
 
 
 def estimate(cfg: SimConfig) -> Estimate:
+    from .simulation import kernel_for
+
     nf, nw = estimate_particles(cfg)
-    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim)
+    reach = kernel_for(cfg).support * cfg.h_over_dx
+    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach)
 
 
 # ----------------------------------------------------------------------------- worker
