@@ -93,20 +93,30 @@ def estimate(cfg: SimConfig) -> Estimate:
 # ----------------------------------------------------------------------------- worker
 def _exit_when_orphaned(poll_s: float = 1.0) -> None:
     """In a worker process: exit as soon as the process that started it is gone (a sweep
-    killed with kill -9 leaves no simulation running on)."""
+    killed with kill -9 leaves no simulation running on).
+
+    The reference is the parent recorded when the worker was spawned, not ``getppid()`` at
+    the time of the call, so a sweep killed while its workers are still importing is
+    noticed too. Idempotent: one watcher thread per process.
+    """
     import multiprocessing
     import threading
 
-    if multiprocessing.parent_process() is None:
+    parent = multiprocessing.parent_process()
+    if parent is None:
         return  # the sweep's own process (jobs = 1)
-    parent = os.getppid()
+    if any(t.name == _WATCHER for t in threading.enumerate()):
+        return
 
     def watch():
-        while os.getppid() == parent:
+        while os.getppid() == parent.pid:
             time.sleep(poll_s)
         os._exit(1)
 
-    threading.Thread(target=watch, name="sphval-parent-watch", daemon=True).start()
+    threading.Thread(target=watch, name=_WATCHER, daemon=True).start()
+
+
+_WATCHER = "sphval-parent-watch"
 
 
 def _terminate_workers(pool) -> None:
@@ -124,9 +134,8 @@ def simulate_run(cfg_dict: dict, label: str) -> dict:
     Never raises for a solver problem: an exception is returned as a failed run with its
     traceback in ``error.txt``.
     """
+    _exit_when_orphaned()  # already running in a pool worker (its initializer); dask workers
     from .runner import run_to_directory
-
-    _exit_when_orphaned()
 
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix="sphval-run-") as tmp:
@@ -343,7 +352,8 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
             from concurrent.futures import ProcessPoolExecutor
 
             pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)),
-                                       mp_context=mp.get_context("spawn"))
+                                       mp_context=mp.get_context("spawn"),
+                                       initializer=_exit_when_orphaned)
             submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
         else:
             submit = None  # in-process, one at a time

@@ -179,8 +179,10 @@ def _alive(pid):
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc and ps")
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
-def test_killed_sweep_stops_its_workers_and_leaves_runs_pending(tmp_path, sig):
+@pytest.mark.parametrize("sig, delay", [(signal.SIGTERM, 1.0), (signal.SIGKILL, 1.0),
+                                        (signal.SIGKILL, 0.0)])
+def test_killed_sweep_stops_its_workers_and_leaves_runs_pending(tmp_path, sig, delay):
+    # delay 0: killed while the spawned workers are still importing, before any run starts
     exp = tmp_path / "slow.toml"
     exp.write_text(SLOW)
     results = tmp_path / "results"
@@ -193,7 +195,7 @@ def test_killed_sweep_stops_its_workers_and_leaves_runs_pending(tmp_path, sig):
         time.sleep(0.2)
         workers = _children(proc.pid)
     assert len(workers) == 2, proc.communicate(timeout=5)
-    time.sleep(1.0)  # the runs are simulating (each takes > 10 s)
+    time.sleep(delay)  # 1 s: the runs are simulating (each takes > 10 s)
     proc.send_signal(sig)
     proc.wait(timeout=20)
     deadline = time.time() + 10
