@@ -31,11 +31,22 @@ class PairGeometry:
 
 
 def pair_geometry(pairs_i, pairs_j, position, kernel, h) -> PairGeometry:
-    """Separations r_ab and the kernel-gradient factor F_ab of eq. (8)."""
+    """Separations r_ab and the kernel-gradient factor F_ab of eq. (8), for the pairs
+    closer than the kernel's support.
+
+    The neighbour list reaches (support + skin) h so that it can be reused for many
+    steps; the ~25 % of its pairs in the skin have F = 0 exactly and contribute nothing
+    to any sum, so they are dropped here once instead of carried through every term.
+    """
     rij = [position[d][pairs_i] - position[d][pairs_j] for d in range(position.shape[0])]
     r2 = rij[0] * rij[0]
     for comp in rij[1:]:
         r2 = r2 + comp * comp
+    reach = kernel.support * h
+    inside = np.flatnonzero(r2 < reach * reach)
+    if len(inside) < len(r2):
+        pairs_i, pairs_j, r2 = pairs_i[inside], pairs_j[inside], r2[inside]
+        rij = [comp[inside] for comp in rij]
     F = kernel.f(np.sqrt(r2), h)
     return PairGeometry(pairs_i, pairs_j, rij, r2, F)
 

@@ -128,6 +128,38 @@ def test_cs_zero_is_the_laminar_solver_bit_for_bit():
     assert not np.array_equal(lam.final_state.velocity, turb.final_state.velocity)
 
 
+@pytest.mark.parametrize("dim", (2, 3))
+@pytest.mark.parametrize("kernel", ("double-cosine", "gaussian", "wendland-c2"))
+def test_pair_geometry_keeps_exactly_the_pairs_inside_the_support(dim, kernel):
+    pos = random_patch(500, dim, seed=11)
+    k = make_kernel(kernel, dim)
+    h = 0.013
+    pairs = build_pairs(pos, pos.shape[1], (k.support + 0.5) * h)
+    pg = pair_geometry(pairs.i, pairs.j, pos, k, h)
+    bi, bj = brute_force_pairs(pos, k.support * h)
+    assert len(pg.i) < len(pairs) and len(pg.i) > 500
+    assert set(zip(pg.i.tolist(), pg.j.tolist())) == set(zip(bi.tolist(), bj.tolist()))
+    assert np.array_equal(np.lexsort((pg.j, pg.i)), np.arange(len(pg.i)))  # order kept
+    for d in range(dim):
+        assert np.array_equal(pg.rij[d], pos[d][pg.i] - pos[d][pg.j])
+
+
+@pytest.mark.parametrize("kernel", ("wendland-c2", "gaussian"))
+def test_the_verlet_skin_changes_the_cost_not_the_answer(kernel):
+    """Pairs in the skin (support < r < support + skin) have F = 0 and are dropped before
+    the terms: a run that rebuilds its pairs every step at the bare support gives the same
+    bits as one reusing a wide skin (the Gaussian, cut off at 3h, is the sharpest case)."""
+    base = dict(dx=0.01, t_end=0.03, sample_interval=0.01, snapshot_times=(), kernel=kernel)
+    bare = simulate(resolve("dry-bed-1", dict(base, skin=0.0)))
+    wide = simulate(resolve("dry-bed-1", dict(base, skin=0.6)))
+    assert bare.n_pair_builds > 10 * wide.n_pair_builds
+    assert bare.n_steps == wide.n_steps > 50
+    for a, b in ((bare.final_state.position, wide.final_state.position),
+                 (bare.final_state.velocity, wide.final_state.velocity),
+                 (bare.final_state.density, wide.final_state.density)):
+        assert np.array_equal(a, b)
+
+
 def test_runs_are_deterministic():
     cfg = resolve("dry-bed-1", dict(dx=0.01, t_end=0.02, snapshot_times=()))
     a, b = simulate(cfg), simulate(cfg)
