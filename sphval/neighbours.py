@@ -4,7 +4,9 @@ The pair list is built with a search radius ``support * h + skin`` and reused wh
 particle has moved more than ``skin / 2`` since the build (then no pair that is closer
 than ``support * h`` can be missing). Pairs are sorted by (i, j) with i < j, so that the
 same positions always give the same list and the same floating-point sums. Pairs of two
-wall particles are dropped: fixed walls do not interact with each other.
+wall particles are never searched: fixed walls do not interact with each other. Fluid-fluid
+pairs come from a tree of the fluid (rebuilt), fluid-wall pairs from querying it against a
+tree of the walls, which never move and so is built once per run.
 """
 
 from __future__ import annotations
@@ -22,19 +24,28 @@ class PairList:
     radius: float  # search radius used (support*h + skin)
     position_at_build: np.ndarray  # (dim, N) copy
     n_builds: int = 1
+    wall_tree: cKDTree | None = None  # tree of the fixed wall particles, reused by rebuilds
 
     def __len__(self) -> int:
         return len(self.i)
 
 
-def find_pairs(position: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """All unique pairs (i < j) closer than ``radius``, sorted by (i, j)."""
-    tree = cKDTree(position.T)
+def find_pairs(position: np.ndarray, radius: float,
+               tree: cKDTree | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """All unique pairs (i < j) closer than ``radius``, sorted by (i, j).
+
+    ``tree``: a ``cKDTree`` of ``position`` already built by the caller.
+    """
+    tree = cKDTree(position.T) if tree is None else tree
     pairs = tree.query_pairs(radius, output_type="ndarray")
     if len(pairs) == 0:
         return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
     i = np.minimum(pairs[:, 0], pairs[:, 1])
     j = np.maximum(pairs[:, 0], pairs[:, 1])
+    return _sorted(i, j)
+
+
+def _sorted(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     order = np.lexsort((j, i))
     return np.ascontiguousarray(i[order]), np.ascontiguousarray(j[order])
 
@@ -47,11 +58,26 @@ def brute_force_pairs(position: np.ndarray, radius: float) -> tuple[np.ndarray, 
     return i, j
 
 
-def build_pairs(position: np.ndarray, n_fluid: int, radius: float, n_builds: int = 1) -> PairList:
-    """Pairs with at least one fluid particle (fluid indices are < n_fluid)."""
-    i, j = find_pairs(position, radius)
-    keep = i < n_fluid  # i < j, so a pair has a fluid particle iff i is fluid
-    return PairList(i[keep], j[keep], radius, position.copy(), n_builds)
+def build_pairs(position: np.ndarray, n_fluid: int, radius: float, n_builds: int = 1,
+                wall_tree: cKDTree | None = None) -> PairList:
+    """Pairs with at least one fluid particle (fluid indices are < n_fluid), sorted by (i, j).
+
+    ``wall_tree`` is the tree of ``position[:, n_fluid:]`` from an earlier build (the walls
+    are fixed); it is built here when not given.
+    """
+    n = position.shape[1]
+    fluid = position[:, :n_fluid]
+    fluid_tree = cKDTree(fluid.T)
+    if n == n_fluid or n_fluid == 0:
+        i, j = find_pairs(fluid, radius, fluid_tree)
+        return PairList(i, j, radius, position.copy(), n_builds, None)
+    wall_tree = cKDTree(position[:, n_fluid:].T) if wall_tree is None else wall_tree
+    ff = fluid_tree.query_pairs(radius, output_type="ndarray")
+    fw = fluid_tree.sparse_distance_matrix(wall_tree, radius, output_type="ndarray")
+    i = np.concatenate([np.minimum(ff[:, 0], ff[:, 1]), fw["i"].astype(np.intp)])
+    j = np.concatenate([np.maximum(ff[:, 0], ff[:, 1]), fw["j"].astype(np.intp) + n_fluid])
+    i, j = _sorted(i, j)
+    return PairList(i, j, radius, position.copy(), n_builds, wall_tree)
 
 
 def needs_rebuild(pairs: PairList, position: np.ndarray, skin: float) -> bool:

@@ -189,7 +189,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         if geom.obstacles:
             reflections += reflect_obstacles(pos, vel, nf, geom)
         if needs_rebuild(pairs, pos, skin):
-            pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1)
+            pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1, pairs.wall_tree)
         rates = compute_rates(cfg, kernel, pairs, pos, vel, rho, mass, nf)
         for d in range(cfg.dim):  # second kick
             vel[d][:nf] += half * rates.acceleration[d][:nf]

@@ -41,7 +41,17 @@ def test_wall_wall_pairs_are_dropped_and_rebuild_rule():
     pl = build_pairs(pos, nf, 0.03)
     assert np.all(pl.i < nf)
     bi, bj = brute_force_pairs(pos, 0.03)
-    assert len(pl) == int(np.sum(bi < nf))
+    keep = bi < nf
+    assert len(pl) == int(np.sum(keep)) > 1000
+    assert set(zip(pl.i.tolist(), pl.j.tolist())) == set(zip(bi[keep].tolist(), bj[keep].tolist()))
+    assert np.array_equal(np.lexsort((pl.j, pl.i)), np.arange(len(pl)))  # canonical order
+    assert np.any(pl.j >= nf) and np.any(pl.j < nf)  # both fluid-wall and fluid-fluid pairs
+    # a rebuild after the fluid moved, reusing the tree of the fixed walls, equals a fresh one
+    stirred = pos.copy()
+    stirred[:, :nf] += np.random.default_rng(3).normal(0.0, 0.003, (2, nf))
+    again = build_pairs(stirred, nf, 0.03, 2, pl.wall_tree)
+    fresh = build_pairs(stirred, nf, 0.03)
+    assert np.array_equal(again.i, fresh.i) and np.array_equal(again.j, fresh.j)
     moved = pos.copy()
     moved[0, 3] += 0.004
     assert not needs_rebuild(pl, moved, skin=0.01)  # moved 0.004 < skin/2
