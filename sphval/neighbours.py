@@ -46,8 +46,13 @@ def find_pairs(position: np.ndarray, radius: float,
 
 
 def _sorted(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    order = np.lexsort((j, i))
-    return np.ascontiguousarray(i[order]), np.ascontiguousarray(j[order])
+    """Pairs in (i, j) order: one sort of the combined key i (max j + 1) + j (several
+    times faster than ``np.lexsort`` on two columns)."""
+    if len(i) == 0:
+        return i.astype(np.intp), j.astype(np.intp)
+    stride = np.int64(j.max()) + 1
+    key = np.sort(i.astype(np.int64) * stride + j)
+    return np.ascontiguousarray(key // stride, dtype=np.intp), np.ascontiguousarray(key % stride, dtype=np.intp)
 
 
 def brute_force_pairs(position: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
