@@ -26,12 +26,13 @@ from .config import ConfigError, SimConfig, from_dict
 from .experiments import Experiment, RunSpec
 
 # Measured throughput, particle-steps per second on one core of the reference machine
-# (2-core x86 VM, sphval 0.1.0, default scheme; `sphval bench` and finished sweeps), as
+# (2-core x86 VM, sphval 0.1.0, default scheme; whole runs with the other core busy, so
+# pair rebuilds, sampling and output are included: ~20-30 % below `sphval bench`), as
 # (particles, rate) per dimension. Throughput falls with size (cache misses; in 3D each
 # particle has ~4x the neighbours of 2D). Estimates interpolate log-log, clamped at the ends.
 MEASURED_RATES = {
-    2: ((1.8e3, 0.8e6), (5.1e3, 0.8e6), (2.5e4, 0.45e6)),
-    3: ((1.0e4, 0.3e6), (4.3e4, 0.17e6), (2.2e5, 0.08e6)),
+    2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
+    3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
 }
 
 
