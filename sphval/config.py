@@ -104,6 +104,38 @@ class SimConfig:
 FIELDS = {f.name: f for f in fields(SimConfig)}
 
 
+# The settings in which the default departs from Yang & Peng's scheme as written, with the
+# paper's values (it gives no h/dx: 1.3 is the value the "as written" runs use) and why the
+# default differs. Every run records all of them in config.json.
+PAPER_AS_WRITTEN = {
+    "kernel": "double-cosine",
+    "h_over_dx": 1.3,
+    "density_diffusion": "none",
+    "wall_pressure": "eos",
+    "artificial_viscosity": 0.0,
+}
+SCHEME_REASONS = {
+    "kernel": "the double-cosine lattice rearranges under its own weight (at every h/dx "
+              "tried); Wendland C2 keeps it",
+    "h_over_dx": "not given by the paper; 1.5 is the usual choice with Wendland C2",
+    "density_diffusion": "the smallest standard remedy for the pressure checkerboard of the "
+                         "scheme as written",
+    "wall_pressure": "EOS (15) gives a receding dummy wall a negative pressure that holds "
+                     "fluid on the wall",
+    "artificial_viscosity": "off in both: it slows the front",
+}
+
+
+def scheme_of(config: dict[str, Any]) -> str:
+    """'paper as written', 'default', or 'custom: ...' (the settings that differ from the
+    default) for a configuration's scheme settings (:data:`PAPER_AS_WRITTEN`)."""
+    get = {k: config.get(k, FIELDS[k].default) for k in PAPER_AS_WRITTEN}
+    if all(get[k] == v for k, v in PAPER_AS_WRITTEN.items()):
+        return "paper as written"
+    diff = [f"{k}={get[k]}" for k in PAPER_AS_WRITTEN if get[k] != FIELDS[k].default]
+    return "default" if not diff else "custom: " + ", ".join(diff)
+
+
 def field_docs() -> dict[str, str]:
     """Field name -> one-line description (for `sphval list` and the docs)."""
     return {name: f.metadata["doc"] for name, f in FIELDS.items()}

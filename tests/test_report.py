@@ -32,6 +32,12 @@ _RUNS = [
     ("db2-dx020", "dry-bed-2", {"dx": 0.02, "t_end": 0.04}, {"case": "dry-bed-2", "dx": 0.02}),
     ("wet-dx010", "wet-bed", {"dx": 0.01, "t_end": 0.03, "downstream_depth": 0.04},
      {"case": "wet-bed", "dx": 0.01}),
+    ("rest-default", "hydrostatic-tank", {"dx": 0.02, "t_end": 0.05},
+     {"case": "hydrostatic-tank", "kernel": "wendland-c2"}),
+    ("rest-paper", "hydrostatic-tank",
+     {"dx": 0.02, "t_end": 0.05, "kernel": "double-cosine", "h_over_dx": 1.3,
+      "density_diffusion": "none", "wall_pressure": "eos"},
+     {"case": "hydrostatic-tank", "kernel": "double-cosine"}),
 ]
 FAILED_KEY = "db1-dx020-cs9-failed"
 FAILED_REASON = "density error 0.52 exceeded density_error_limit 0.1 at t = 0.013 s"
@@ -348,3 +354,24 @@ def test_3d_deterministic(report_3d):
     assert files1.keys() == files2.keys()
     for name in files1:
         assert files1[name] == files2[name], name
+
+
+def _section(text, ident):
+    part = text[text.index(f'id="{ident}"'):]
+    return part[:part.index("</section>")]
+
+
+def test_scheme_section_names_each_runs_scheme_and_why(report):
+    _, text, _ = report
+    sec = _section(text, "scheme")
+    for setting in ("kernel", "h_over_dx", "density_diffusion", "wall_pressure"):
+        assert f"<code>{setting}</code>" in sec
+    rows = {key: row for key in ("rest-default", "rest-paper", "db1-dx010-wc2")
+            for row in sec.split("<tr") if key in row}
+    assert ">paper as written<" in rows["rest-paper"]
+    assert ">default<" in rows["rest-default"] and ">default<" in rows["db1-dx010-wc2"]
+    # the tanks at rest get the at-rest speed ratio (a number), the dam breaks do not
+    cells = lambda row: re.findall(r"<td[^>]*>(.*?)</td>", row)  # noqa: E731
+    assert re.fullmatch(r"[0-9.e+-]+", cells(rows["rest-paper"])[-1])
+    assert re.fullmatch(r"[0-9.e+-]+", cells(rows["rest-default"])[-1])
+    assert not re.fullmatch(r"[0-9.e+-]+", cells(rows["db1-dx010-wc2"])[-1])

@@ -7,6 +7,9 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+import numpy as np
+
+from ..config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
 from ..reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
 from ..runner import environment
 from . import figures as F
@@ -72,6 +75,57 @@ def _runs_section(completed, failed, unfinished, axes, results_dir) -> str:
         note += f" {unfinished} run directories without a COMPLETE marker were ignored."
     note += f" Swept parameters: {esc(', '.join(axes) or 'none')}.</p>"
     return note + t.html()
+
+
+def _at_rest_speed(run: Run) -> float | None:
+    """A tank of water at rest: the largest speed in the second half of the run, in units
+    of 2 % of sqrt(g H) (the hydrostatic test's limit; < 1 passes)."""
+    t, u = run.t(), run.column("max_speed_m_per_s")
+    if t is None or u is None or not t.size:
+        return None
+    late = u[t >= 0.5 * t[-1]]
+    if not late.size or not np.isfinite(late).any():
+        return None
+    return float(np.nanmax(late)) / (0.02 * np.sqrt(run.g * run.H0))
+
+
+def _scheme_section(completed: list[Run], axes) -> str:
+    """Which scheme each run uses, why the default departs from the paper, and the runs of
+    this sweep that measure the difference."""
+    ts = Table(["setting", "paper as written", "default", "why the default differs"],
+               left=(0, 1, 2, 3))
+    defaults = {name: FIELDS[name].default for name in PAPER_AS_WRITTEN}
+    for name, paper in PAPER_AS_WRITTEN.items():
+        ts.row([f"<code>{esc(name)}</code>", esc(fmt_value(paper)), esc(fmt_value(defaults[name])),
+                esc(SCHEME_REASONS[name])])
+    intro = ("<p>The paper's scheme as written stays available and is named <i>paper as "
+             "written</i> below; the default departs from it in these settings, recorded in "
+             "every run's config.json. Everything else (Cs = 0.12, the Yoshizawa k, μ, c, three "
+             "dummy wall layers, the leapfrog) is the paper's.</p>")
+    t = Table(["run", "key", "case", "dx [m]", "scheme", "RMS ΔZ", "shift T", "RMS ΔZ shifted",
+               "RMS ΔH", "max |ρ/ρ₀−1|", "p-noise max", "at rest: max speed / 2 % √(gH)"],
+              left=(0, 1, 2, 4))
+    schemes = set()
+    for r in sorted(completed, key=lambda r: (r.case, r.dx or 0.0, scheme_of(r.config),
+                                              sort_key(r, axes))):
+        scheme = scheme_of(r.config)
+        schemes.add(scheme)
+        summ = (r.metrics or {}).get("summary") or {}
+        d = diagnostics_summary(r)
+        rest = _at_rest_speed(r) if r.case.startswith("hydrostatic") else None
+        t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(r.case),
+               num(r.dx), esc(scheme), num(summ.get("front_rms_Z")), num(summ.get("best_shift_T")),
+               num(summ.get("front_rms_Z_shifted")), num(summ.get("height_rms_H")),
+               num(d["max_density_error"]), num(d["pressure_noise_max"]), num(rest)])
+    if schemes == {"default"}:
+        note = "<p>Every run of this sweep uses the default scheme.</p>"
+    else:
+        note = ("<p>Runs of this sweep by scheme. Where a case was run with both schemes the rows "
+                "sit together: a lower <i>unshifted</i> front error is not better physics "
+                "(noise and dissipation slow the front, and the experiment's gate release "
+                "rewards a slow front); the tank at rest, the pressure noise and the residual "
+                "height show what the remedies are for.</p>")
+    return intro + ts.html() + note + t.html()
 
 
 def _failed_section(failed: list[Run], axes) -> str:
@@ -524,6 +578,8 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
     sections = [("runs", "Runs", _runs_section(completed, failed, unfinished, axes, results_dir))]
     if completed:
         sections += [
+            ("scheme", "Scheme: the paper as written and the default",
+             _scheme_section(completed, caxes)),
             ("fronts", "Surge front", _fronts_section(fw, completed, cites)),
             ("errors", "Front errors",
              "<p>Against Martin &amp; Moyce (1952) Table 2 (primary reference), every front "
