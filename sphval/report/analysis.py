@@ -206,6 +206,20 @@ def _last(arr):
     return float(arr[-1]) if arr.size else None
 
 
+def at_rest_speed_ratio(run: Run) -> float | None:
+    """A tank of water at rest: the largest speed in the second half of the run over 2 % of
+    sqrt(g H), the hydrostatic test's limit (< 1 passes). None for other cases."""
+    if not run.case.startswith("hydrostatic"):
+        return None
+    t, u = run.t(), run.column("max_speed_m_per_s")
+    if t is None or u is None or not t.size:
+        return None
+    late = u[t >= 0.5 * t[-1]]
+    if not late.size or not np.isfinite(late).any():
+        return None
+    return float(np.nanmax(late)) / (0.02 * np.sqrt(run.g * run.H0))
+
+
 def diagnostics_summary(run: Run) -> dict:
     """Per-run scalars from timeseries.csv (energy drift, density error, noise, dt)."""
     ke = run.column("kinetic_energy_J")
@@ -231,6 +245,7 @@ def diagnostics_summary(run: Run) -> dict:
         "mass_drift": (None if mass is None or not mass.size or mass[0] == 0
                        else _last((mass - mass[0]) / mass[0])),
         "n_samples": 0 if ts is None else int(len(ts)),
+        "at_rest_speed_ratio": at_rest_speed_ratio(run),
     }
 
 

@@ -7,8 +7,6 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
-
 from ..config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
 from ..reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
 from ..runner import environment
@@ -77,18 +75,6 @@ def _runs_section(completed, failed, unfinished, axes, results_dir) -> str:
     return note + t.html()
 
 
-def _at_rest_speed(run: Run) -> float | None:
-    """A tank of water at rest: the largest speed in the second half of the run, in units
-    of 2 % of sqrt(g H) (the hydrostatic test's limit; < 1 passes)."""
-    t, u = run.t(), run.column("max_speed_m_per_s")
-    if t is None or u is None or not t.size:
-        return None
-    late = u[t >= 0.5 * t[-1]]
-    if not late.size or not np.isfinite(late).any():
-        return None
-    return float(np.nanmax(late)) / (0.02 * np.sqrt(run.g * run.H0))
-
-
 def _scheme_section(completed: list[Run], axes) -> str:
     """Which scheme each run uses, why the default departs from the paper, and the runs of
     this sweep that measure the difference."""
@@ -112,11 +98,11 @@ def _scheme_section(completed: list[Run], axes) -> str:
         schemes.add(scheme)
         summ = (r.metrics or {}).get("summary") or {}
         d = diagnostics_summary(r)
-        rest = _at_rest_speed(r) if r.case.startswith("hydrostatic") else None
         t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(r.case),
                num(r.dx), esc(scheme), num(summ.get("front_rms_Z")), num(summ.get("best_shift_T")),
                num(summ.get("front_rms_Z_shifted")), num(summ.get("height_rms_H")),
-               num(d["max_density_error"]), num(d["pressure_noise_max"]), num(rest)])
+               num(d["max_density_error"]), num(d["pressure_noise_max"]),
+               num(d["at_rest_speed_ratio"])])
     if schemes == {"default"}:
         note = "<p>Every run of this sweep uses the default scheme.</p>"
     else:
@@ -306,12 +292,24 @@ def _convergence_section(fw, completed) -> str:
     return "\n".join(out)
 
 
+def _linked_axes(rs: list[Run], axes: list[str]) -> list[list[str]]:
+    """Group axes that split the runs identically (zipped axes, e.g. the four settings of a
+    scheme): each group is one effect, plotted once against its first axis."""
+    groups: dict[tuple, list[str]] = {}
+    for ax in axes:
+        ids: dict[str, int] = {}
+        part = tuple(ids.setdefault(fmt_value(r.param(ax)), len(ids)) for r in rs)
+        groups.setdefault(part, []).append(ax)
+    return list(groups.values())
+
+
 def _effects_section(fw, completed) -> str:
     out = []
     for case, rs in _by_case(completed).items():
         axes = [a for a in sweep_axes(rs) if a not in ("dx", "case")]
-        for ax in axes:
-            others = [a for a in sweep_axes(rs) if a not in (ax, "case")]
+        for group in _linked_axes(rs, axes):
+            ax = group[0]
+            others = [a for a in sweep_axes(rs) if a not in group and a != "case"]
             fig = F.parameter_figure(fw, f"effect_{_slug(case)}_{_slug(ax)}", rs, ax, others)
             if others in ([], ["dx"]):
                 # the surge-front figure already has one panel per value of this axis
@@ -322,7 +320,11 @@ def _effects_section(fw, completed) -> str:
                 side = _fig_block(F.front_panels(
                     fw, f"effect_fronts_{_slug(case)}_{_slug(ax)}", rs, [ax], others, mode,
                     f"{case}: front curves side by side, one panel per {ax}."))
-            out.append(f"<h3>{esc(case)}: effect of {esc(ax)}</h3>" + _fig_block(fig) + side)
+            linked = (f"<p>{esc(', '.join(group[1:]))} change together with {esc(ax)} in this "
+                      "sweep (zipped axes), so this is their joint effect.</p>"
+                      if len(group) > 1 else "")
+            out.append(f"<h3>{esc(case)}: effect of {esc(' + '.join(group))}</h3>" + linked
+                       + _fig_block(fig) + side)
     if not out:
         return ("<p>No parameter other than dx was swept. (A lower unshifted front error can "
                 "come from pressure noise slowing the front: compare the noise columns.)</p>")

@@ -375,6 +375,7 @@ PARAM_METRICS = [
     ("front_rms_Z_shifted", "RMS ΔZ after best shift"),
     ("pressure_noise_max", "max pressure noise"),
     ("max_density_error", "max |ρ/ρ₀ − 1|"),
+    ("at_rest_speed_ratio", "at rest: max speed / 2 % √(gH)"),
 ]
 
 
@@ -386,18 +387,27 @@ def parameter_figure(fw: FigureWriter, stem: str, runs: list[Run], axis: str,
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals)
     xpos = {v: (float(v) if numeric else i) for i, v in enumerate(vals)}
     diag = {r.key: diagnostics_summary(r) for r in runs}
-    fig, axes = fw.new(1, len(PARAM_METRICS), width=12.0, height=3.4)
+
+    def value(r: Run, mkey: str) -> float | None:
+        v = diag[r.key].get(mkey) if mkey in diag[r.key] else _summary_err(r, mkey)
+        return v if v is not None and math.isfinite(v) else None
+
+    # only the metrics some run has (a tank at rest has no front error)
+    metrics = [(k, n) for k, n in PARAM_METRICS if any(value(r, k) is not None for r in runs)]
+    if not metrics:
+        return None
+    fig, axes = fw.new(1, len(metrics), width=3.0 * len(metrics), height=3.4)
     series: dict[tuple, list[Run]] = {}
     for r in runs:
         series.setdefault(tuple(_key(r.param(a)) for a in other_axes), []).append(r)
     skeys = sorted(series, key=lambda k: tuple(value_sort_key(v) for v in k))
-    for ax, (mkey, mname) in zip(axes.flat, PARAM_METRICS):
+    for ax, (mkey, mname) in zip(axes.flat, metrics):
         any_drawn = False
         for i, sk in enumerate(skeys):
             pts = []
             for r in series[sk]:
-                v = diag[r.key].get(mkey) if mkey in diag[r.key] else _summary_err(r, mkey)
-                if v is not None and math.isfinite(v):
+                v = value(r, mkey)
+                if v is not None:
                     pts.append((xpos[_key(r.param(axis))], v))
             if not pts:
                 continue
