@@ -375,3 +375,20 @@ def test_scheme_section_names_each_runs_scheme_and_why(report):
     assert re.fullmatch(r"[0-9.e+-]+", cells(rows["rest-paper"])[-1])
     assert re.fullmatch(r"[0-9.e+-]+", cells(rows["rest-default"])[-1])
     assert not re.fullmatch(r"[0-9.e+-]+", cells(rows["db1-dx010-wc2"])[-1])
+
+
+def test_zipped_axes_are_one_effect():
+    from sphval.report.build import _linked_axes
+
+    class Stub:
+        def __init__(self, **p):
+            self.p = p
+
+        def param(self, name):
+            return self.p.get(name)
+
+    runs = [Stub(cs=0.0, kernel="wendland-c2", dd="delta-sph", wp="non-negative"),
+            Stub(cs=0.12, kernel="wendland-c2", dd="delta-sph", wp="non-negative"),
+            Stub(cs=0.12, kernel="double-cosine", dd="delta-sph", wp="non-negative"),
+            Stub(cs=0.12, kernel="double-cosine", dd="none", wp="eos")]
+    assert _linked_axes(runs, ["cs", "kernel", "dd", "wp"]) == [["cs"], ["kernel"], ["dd", "wp"]]
