@@ -37,12 +37,13 @@ def find_pairs(position: np.ndarray, radius: float,
     ``tree``: a ``cKDTree`` of ``position`` already built by the caller.
     """
     tree = cKDTree(position.T) if tree is None else tree
+    return _sorted(*_tree_pairs(tree, radius))
+
+
+def _tree_pairs(tree: cKDTree, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The unique pairs of one tree's points closer than ``radius``, as (i < j), unsorted."""
     pairs = tree.query_pairs(radius, output_type="ndarray")
-    if len(pairs) == 0:
-        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    i = np.minimum(pairs[:, 0], pairs[:, 1])
-    j = np.maximum(pairs[:, 0], pairs[:, 1])
-    return _sorted(i, j)
+    return np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
 
 
 def _sorted(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -77,10 +78,10 @@ def build_pairs(position: np.ndarray, n_fluid: int, radius: float, n_builds: int
         i, j = find_pairs(fluid, radius, fluid_tree)
         return PairList(i, j, radius, position.copy(), n_builds, None)
     wall_tree = cKDTree(position[:, n_fluid:].T) if wall_tree is None else wall_tree
-    ff = fluid_tree.query_pairs(radius, output_type="ndarray")
+    ff_i, ff_j = _tree_pairs(fluid_tree, radius)
     fw = fluid_tree.sparse_distance_matrix(wall_tree, radius, output_type="ndarray")
-    i = np.concatenate([np.minimum(ff[:, 0], ff[:, 1]), fw["i"].astype(np.intp)])
-    j = np.concatenate([np.maximum(ff[:, 0], ff[:, 1]), fw["j"].astype(np.intp) + n_fluid])
+    i = np.concatenate([ff_i, fw["i"].astype(np.intp)])
+    j = np.concatenate([ff_j, fw["j"].astype(np.intp) + n_fluid])
     i, j = _sorted(i, j)
     return PairList(i, j, radius, position.copy(), n_builds, wall_tree)
 

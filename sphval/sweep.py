@@ -34,6 +34,7 @@ MEASURED_RATES = {
     2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
     3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
 }
+MEASURED_REACH = 3.0  # kernel support over dx of the measured runs (Wendland C2: 2 x 1.5)
 
 
 def nominal_rate(dim: int, n_particles: float) -> float:
@@ -67,7 +68,7 @@ class Estimate:
     n_wall: int
     steps: int
     dim: int = 2
-    reach: float = 3.0  # kernel support radius over dx (the measured table's: 2 x 1.5)
+    reach: float = MEASURED_REACH  # kernel support radius over dx
 
     @property
     def particle_steps(self) -> float:
@@ -80,7 +81,7 @@ class Estimate:
     @property
     def rate(self) -> float:
         """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)."""
-        return nominal_rate(self.dim, self.n_fluid + self.n_wall) * (3.0 / self.reach) ** self.dim
+        return nominal_rate(self.dim, self.n_fluid + self.n_wall) * (MEASURED_REACH / self.reach) ** self.dim
 
 
 def estimate(cfg: SimConfig) -> Estimate:
@@ -92,6 +93,9 @@ def estimate(cfg: SimConfig) -> Estimate:
 
 
 # ----------------------------------------------------------------------------- worker
+_WATCHER = "sphval-parent-watch"  # name of the thread that watches a worker's parent
+
+
 def _exit_when_orphaned(poll_s: float = 1.0) -> None:
     """In a worker process: exit as soon as the process that started it is gone (a sweep
     killed with kill -9 leaves no simulation running on).
@@ -115,9 +119,6 @@ def _exit_when_orphaned(poll_s: float = 1.0) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, name=_WATCHER, daemon=True).start()
-
-
-_WATCHER = "sphval-parent-watch"
 
 
 def _terminate_workers(pool) -> None:

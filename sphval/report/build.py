@@ -91,19 +91,17 @@ def _scheme_section(completed: list[Run], axes) -> str:
     t = Table(["run", "key", "case", "dx [m]", "scheme", "RMS ΔZ", "shift T", "RMS ΔZ shifted",
                "RMS ΔH", "max |ρ/ρ₀−1|", "p-noise max", "at rest: max speed / 2 % √(gH)"],
               left=(0, 1, 2, 4))
-    schemes = set()
-    for r in sorted(completed, key=lambda r: (r.case, r.dx or 0.0, scheme_of(r.config),
+    scheme = {r.key: scheme_of(r.config) for r in completed}
+    for r in sorted(completed, key=lambda r: (r.case, r.dx or 0.0, scheme[r.key],
                                               sort_key(r, axes))):
-        scheme = scheme_of(r.config)
-        schemes.add(scheme)
         summ = (r.metrics or {}).get("summary") or {}
         d = diagnostics_summary(r)
         t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(r.case),
-               num(r.dx), esc(scheme), num(summ.get("front_rms_Z")), num(summ.get("best_shift_T")),
+               num(r.dx), esc(scheme[r.key]), num(summ.get("front_rms_Z")), num(summ.get("best_shift_T")),
                num(summ.get("front_rms_Z_shifted")), num(summ.get("height_rms_H")),
                num(d["max_density_error"]), num(d["pressure_noise_max"]),
                num(d["at_rest_speed_ratio"])])
-    if schemes == {"default"}:
+    if set(scheme.values()) == {"default"}:
         note = "<p>Every run of this sweep uses the default scheme.</p>"
     else:
         note = ("<p>Runs of this sweep by scheme. Where a case was run with both schemes the rows "
