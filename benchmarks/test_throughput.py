@@ -7,8 +7,8 @@ steps / wall seconds), stored in each benchmark's ``extra_info``.
 
 import pytest
 
-from sphval.config import resolve
-from sphval.simulation import simulate
+from sphval.solver.config import resolve
+from sphval.solver.simulation import simulate
 
 CONFIGS = {
     "default": {},

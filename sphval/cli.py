@@ -13,7 +13,7 @@ import sys
 import threading
 from pathlib import Path
 
-from .config import ConfigError, field_docs, parse_set, resolve
+from .solver.config import ConfigError, field_docs, parse_set, resolve
 
 
 class UsageError(Exception):
@@ -34,7 +34,7 @@ def cmd_run(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
-    from .runner import run_to_directory
+    from .io.runner import run_to_directory
 
     meta = run_to_directory(cfg, out, progress=None)
     print(f"{cfg.case}: {meta['status']} - {meta['n_fluid']} fluid + {meta['n_wall']} wall particles, "
@@ -43,7 +43,7 @@ def cmd_run(args) -> int:
     if meta["status"] != "completed":
         print(f"run failed: {meta['reason']}", file=sys.stderr)
     try:
-        from .compare import compare_run, format_table
+        from .validation.compare import compare_run, format_table
 
         print(format_table(compare_run(out)))
     except Exception as exc:  # the run itself is complete; a comparison problem is reported
@@ -52,10 +52,10 @@ def cmd_run(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from .cases import CASES
-    from .fronts import FRONT_ESTIMATORS
-    from .kernels import KERNELS, make_kernel
-    from .turbulence import TURBULENCE_MODELS
+    from .solver.cases import CASES
+    from .solver.fronts import FRONT_ESTIMATORS
+    from .solver.kernels import KERNELS, make_kernel
+    from .solver.turbulence import TURBULENCE_MODELS
 
     print("cases:")
     for c in CASES.values():
@@ -72,8 +72,8 @@ def cmd_list(args) -> int:
     print("front estimators:")
     for name, (_, doc) in FRONT_ESTIMATORS.items():
         print(f"  {name:22s} {doc}")
-    from .experiments import available_experiments, load_experiment
-    from .reference import REFERENCES
+    from .harness.experiments import available_experiments, load_experiment
+    from .validation.reference import REFERENCES
 
     print("reference data:")
     for name, spec in REFERENCES.items():
@@ -90,13 +90,13 @@ def cmd_list(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .compare import main_compare
+    from .validation.compare import main_compare
 
     return main_compare(args.run_dir, args.reference)
 
 
 def cmd_bench(args) -> int:
-    from .bench import DEFAULT_CASES, bench_case
+    from .harness.bench import DEFAULT_CASES, bench_case
 
     cases = DEFAULT_CASES if not args.dx else [(args.case, dx) for dx in args.dx]
     overrides = parse_set(args.set)
@@ -151,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_harness_commands(sub) -> None:
     """sweep / report / check live in the harness modules when they are installed."""
     try:
-        from . import harness_cli
+        from .harness import cli as harness_cli
     except ImportError:
         return
     harness_cli.add_commands(sub)

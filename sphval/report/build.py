@@ -7,9 +7,9 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
-from ..reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
-from ..runner import environment
+from ..solver.config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
+from ..validation.reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
+from ..io.runner import environment
 from . import figures as F
 from .analysis import (
     convergence_families,
@@ -461,7 +461,7 @@ def _impact3d_section(fw, runs3d: list[Run], axes, cites: set) -> str:
         out.append(_fig_block(fig))
     tables = _impact_tables(forces, velocities, axes)
     if tables:
-        out.append("<p>Impact metrics from each run's metrics.json (sphval.impact), peaks "
+        out.append("<p>Impact metrics from each run's metrics.json (sphval.validation.impact), peaks "
                    "and levels of the 0.02 s moving average; ‘–’ where not available "
                    "(hover for the reason).</p>" + tables)
     else:
@@ -541,7 +541,7 @@ def _provenance_section(runs: list[Run], axes, cites: set, name: str, results_di
             + "<h3>Data series shown</h3>"
             + (f"<ul>{cl}</ul>" if cl else "<p>No reference data series shown.</p>")
             + "<p>Shallow-water solutions: Ritter (1892) dry-bed and Stoker (1957) wet-bed "
-              "dam break (sphval.analytical).</p>")
+              "dam break (sphval.validation.analytical).</p>")
 
 
 # ----------------------------------------------------------------------------- entry

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..nondim import (
+from ..validation.nondim import (
     G_DEFAULT,
     aspect_ratio_n2,
     front_position,
@@ -25,7 +25,7 @@ from ..nondim import (
     martin_moyce_time,
     residual_height,
 )
-from ..reference import PRIMARY_FRONT_REFERENCE, ReferenceMismatchError, check_conventions, load_reference
+from ..validation.reference import PRIMARY_FRONT_REFERENCE, ReferenceMismatchError, check_conventions, load_reference
 
 __all__ = ["Run", "scan_runs", "sweep_axes", "sort_key", "fmt_value", "params_label"]
 

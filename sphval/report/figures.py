@@ -2,8 +2,8 @@
 
 Every figure is written through :class:`FigureWriter`, which pins matplotlib's SVG hash
 salt and drops the date metadata so that rebuilding gives the same files.  All
-nondimensional axes come from :mod:`sphval.nondim`, exact solutions from
-:mod:`sphval.analytical`.
+nondimensional axes come from :mod:`sphval.validation.nondim`, exact solutions from
+:mod:`sphval.validation.analytical`.
 """
 
 from __future__ import annotations
@@ -20,18 +20,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..analytical import (  # noqa: E402
+from ..validation.analytical import (  # noqa: E402
     ritter_front_position,
     ritter_profile,
     stoker_front_position,
     stoker_profile,
 )
-from ..nondim import (  # noqa: E402
+from ..validation.nondim import (  # noqa: E402
     front_position,
     martin_moyce_time_to_seconds,
 )
-from ..reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, load_reference  # noqa: E402
-from ..impact import QUASI_STEADY_WINDOW_S, moving_average  # noqa: E402
+from ..validation.reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, load_reference  # noqa: E402
+from ..validation.impact import QUASI_STEADY_WINDOW_S, moving_average  # noqa: E402
 from .analysis import (  # noqa: E402
     ConvergenceFamily,
     ImpactRecord,
@@ -681,7 +681,7 @@ def _broken(t, y, max_gap: float = MAX_GAP_S):
 
 
 def _raw_and_smooth(ax, t, y, st, label):
-    """The raw record thin and light (NaN = gap), its moving average (sphval.impact) bold."""
+    """The raw record thin and light (NaN = gap), its moving average (sphval.validation.impact) bold."""
     ax.plot(t, y, color=st["color"], lw=0.6, alpha=0.4, zorder=2, label=f"{label} (raw)")
     ts, ys = moving_average(t, y)
     ax.plot(*_broken(ts, ys), zorder=3, label=f"{label} (moving average)", **st)
@@ -809,7 +809,7 @@ def impact_comparison_figure(fw: FigureWriter, stem: str, forces: list[ImpactRec
                      "experiment's t = 0 already is the arrival")
     cap = ("Bore impact on the column against Yeh & Petroff: " + "; ".join(parts)
            + ". Simulation raw thin and light, its centred moving average (0.02 s, "
-           "sphval.impact) bold; experiment digitised points and the same moving average "
+           "sphval.validation.impact) bold; experiment digitised points and the same moving average "
            "(black).")
     if clipped:
         cap += " Raw spikes far beyond the smoothed curves are cut off by the axes."

@@ -11,8 +11,8 @@ import resource
 import sys
 import time
 
-from .config import resolve
-from .simulation import simulate
+from ..solver.config import resolve
+from ..solver.simulation import simulate
 
 DEFAULT_CASES = (("dry-bed-1", 0.0025), ("dry-bed-1", 0.001))
 

@@ -1,7 +1,7 @@
 """The harness commands of the CLI: ``sweep``, ``check`` and ``report``.
 
 ``sphval.cli`` calls :func:`add_commands` when this module is present. Every command
-function returns an exit status; a :class:`~sphval.config.ConfigError` raised before
+function returns an exit status; a :class:`~sphval.solver.config.ConfigError` raised before
 anything runs becomes a one-line error and exit status 2 in ``sphval.cli.main``.
 """
 
@@ -38,7 +38,7 @@ def cmd_sweep(args) -> int:
 
     exp = load_experiment(args.experiment)  # ConfigError -> exit 2, nothing written
     if args.force and args.retry_failed:
-        from .cli import UsageError
+        from ..cli import UsageError
 
         raise UsageError("--force already reruns failed runs; give one of --force, --retry-failed")
     jobs = args.jobs
@@ -53,7 +53,7 @@ def cmd_sweep(args) -> int:
         try:  # fail before anything is written if dask is missing
             import dask.distributed  # noqa: F401
         except ImportError:
-            from .config import ConfigError
+            from ..solver.config import ConfigError
 
             raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
     counts = run_sweep(exp, args.results, jobs=jobs, scheduler=args.scheduler, force=args.force,
@@ -80,7 +80,7 @@ def cmd_check(args) -> int:
 
 def cmd_report(args) -> int:
     try:
-        from .report import build_report
+        from ..report import build_report
     except ImportError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"sphval: error: the report module (sphval.report) is not available: {msg}",

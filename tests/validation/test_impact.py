@@ -1,4 +1,4 @@
-"""Force-on-column and probe-velocity metrics (sphval.impact) and their use in compare."""
+"""Force-on-column and probe-velocity metrics (sphval.validation.impact) and their use in compare."""
 
 import json
 import math
@@ -7,10 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sphval import compare as C
-from sphval import impact as I
-from sphval.config import resolve
-from sphval.reference import load_reference
+from sphval.validation import compare as C
+from sphval.validation import impact as I
+from sphval.solver.config import resolve
+from sphval.validation.reference import load_reference
 
 
 def _bore_force(t, onset, peak=30.0, plateau=17.0):

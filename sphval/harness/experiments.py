@@ -17,7 +17,7 @@ Format (every key optional except that the file must produce at least one run)::
 Without ``[[groups]]`` the file may have top-level ``product`` / ``zip`` tables (one
 implicit group). Everything is validated before anything runs: an unknown key, an axis
 over a field that does not exist, an empty axis, zip axes of unequal length, and every
-value the solver rejects raise :class:`~sphval.config.ConfigError` with a one-line message.
+value the solver rejects raise :class:`~sphval.solver.config.ConfigError` with a one-line message.
 Identical runs (same cache key) produced by two groups are run once.
 """
 
@@ -29,18 +29,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import FIELDS, ConfigError, SimConfig, resolve
+from ..solver.config import FIELDS, ConfigError, SimConfig, resolve
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-EXPERIMENTS_DIR = Path(__file__).resolve().parent.parent / "experiments"
+EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 
 TOP_LEVEL_KEYS = ("name", "description", "base", "groups", "product", "zip", "check")
 GROUP_KEYS = ("label", "description", "base", "product", "zip")
-# [check] keys read by sphval.check (value types)
+# [check] keys read by sphval.harness.check (value types)
 CHECK_KEYS = {"max_escaped": int, "t_max_T": float, "n_grid": int,
               "max_front_rms_Z_shifted": float, "require_decreasing": bool}
 
@@ -50,7 +50,7 @@ class RunSpec:
     """One run of an experiment."""
 
     cfg: SimConfig
-    key: str  # cache key (sphval.cache.run_key)
+    key: str  # cache key (sphval.harness.cache.run_key)
     label: str  # human-readable: the case and the swept parameters
     group: str  # the group's label ("" for the implicit group)
     params: dict = field(default_factory=dict)  # swept parameter -> value (config values)

@@ -3,7 +3,7 @@ import shutil
 import numpy as np
 import pytest
 
-from sphval import reference as R
+from sphval.validation import reference as R
 
 ALL = [
     "martin-moyce-table2",

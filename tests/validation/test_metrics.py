@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from sphval import metrics as M
+from sphval.validation import metrics as M
 
 
 def _json_ok(d):

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from sphval.config import resolve
-from sphval.geometry import OBSTACLE, initial_state, tank_geometry
-from sphval.kernels import KERNELS, make_kernel
-from sphval.simulation import kernel_for, simulate
-from sphval.walls import outside_count
+from sphval.solver.config import resolve
+from sphval.solver.geometry import OBSTACLE, initial_state, tank_geometry
+from sphval.solver.kernels import KERNELS, make_kernel
+from sphval.solver.simulation import kernel_for, simulate
+from sphval.solver.walls import outside_count
 
 
 @pytest.mark.parametrize("name", sorted(KERNELS))
@@ -101,7 +101,7 @@ def test_column_3d_force_zero_before_the_front_arrives(column_run):
 
 def test_3d_run_writes_vtk_that_meshio_reads_back(tmp_path):
     meshio = pytest.importorskip("meshio")
-    from sphval.runner import run_to_directory
+    from sphval.io.runner import run_to_directory
 
     cfg = resolve("hydrostatic-tank-3d", dict(dx=0.025, t_end=0.004, snapshot_times=(0.0, 0.004)))
     run_to_directory(cfg, tmp_path, progress=False)

@@ -11,11 +11,11 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import pytest
 
-from sphval.compare import compare_run
-from sphval.config import resolve
+from sphval.validation.compare import compare_run
+from sphval.solver.config import resolve
 from sphval.report import build_report
 from sphval.report.build import BUILD_PREFIX
-from sphval.runner import run_to_directory
+from sphval.io.runner import run_to_directory
 
 EXPERIMENT = "tiny"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -95,8 +95,8 @@ def tiny_cache(tmp_path_factory) -> Path:
 @contextlib.contextmanager
 def solver_forbidden():
     """Inside: any call of the solver fails the test (a report must never simulate)."""
-    import sphval.runner as runner
-    import sphval.simulation as sim
+    import sphval.io.runner as runner
+    import sphval.solver.simulation as sim
 
     def boom(*a, **k):
         raise AssertionError("the report must not run the solver")

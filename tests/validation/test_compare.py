@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sphval import compare as C
-from sphval.reference import ReferenceMismatchError, UnknownReferenceError, data_dir
+from sphval.validation import compare as C
+from sphval.validation.reference import ReferenceMismatchError, UnknownReferenceError, data_dir
 
 G = 9.81
 
@@ -43,7 +43,7 @@ def _dry_bed_1_run(path, shift_T=0.2, a=0.1, H0=0.2, t_end=0.28):
     """Synthetic dry-bed-1 run whose front is Table 2 running ahead by shift_T."""
     n = math.sqrt(H0 / a)
     t = np.linspace(0.0, t_end, 2801)
-    T = n * t * math.sqrt(G / a)  # written out here, independent of sphval.nondim
+    T = n * t * math.sqrt(G / a)  # written out here, independent of sphval.validation.nondim
     x = a * _z_exp(T + shift_T)
     tau = t * math.sqrt(G / a)
     eta = H0 * np.interp(tau, np.r_[0.0, TAU6], np.r_[1.0, H6])

@@ -26,9 +26,9 @@ from typing import Any
 
 import pandas as pd
 
-from . import __version__
-from .atomic import write_atomic, write_text_atomic
-from .config import SimConfig
+from .. import __version__
+from ..io.atomic import write_atomic, write_text_atomic
+from ..solver.config import SimConfig
 
 SOLVER_SCHEMA = 1  # bump when the solver's results change without a version bump
 MARKER = "COMPLETE"

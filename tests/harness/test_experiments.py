@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from sphval.config import ConfigError
-from sphval.experiments import (
+from sphval.solver.config import ConfigError
+from sphval.harness.experiments import (
     EXPERIMENTS_DIR,
     available_experiments,
     load_experiment,

@@ -1,7 +1,7 @@
 """The run configuration: one flat dataclass, every field documented, SI units.
 
 A configuration is resolved in three layers: the field defaults below, then the case
-preset (:mod:`sphval.cases`), then the user's overrides (``--dx``, ``--set KEY=VALUE``,
+preset (:mod:`sphval.solver.cases`), then the user's overrides (``--dx``, ``--set KEY=VALUE``,
 an experiment file). Unknown keys and out-of-range values raise :class:`ConfigError`
 with a one-line message naming the bad value and the allowed range.
 """

@@ -12,10 +12,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from sphval.cache import MARKER, ResultStore
+from sphval.harness.cache import MARKER, ResultStore
 from sphval.cli import main
-from sphval.experiments import load_experiment
-from sphval.sweep import estimate, run_sweep
+from sphval.harness.experiments import load_experiment
+from sphval.harness.sweep import estimate, run_sweep
 
 TINY = """
 name = "tiny"
@@ -124,7 +124,7 @@ def test_dask_gives_bit_identical_results(tiny, tmp_path):
 def test_self_convergence_on_synthetic_curves():
     import numpy as np
 
-    from sphval.check import self_convergence
+    from sphval.harness.check import self_convergence
 
     T = np.linspace(0, 3.5, 200)
     exact = 1 + T**2 / 4
@@ -136,7 +136,7 @@ def test_self_convergence_on_synthetic_curves():
 
 
 def test_check_command_prints_a_table(tmp_path, capsys, monkeypatch):
-    import sphval.experiments as E
+    import sphval.harness.experiments as E
 
     exp_dir = tmp_path / "experiments"
     exp_dir.mkdir()

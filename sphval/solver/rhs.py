@@ -4,7 +4,7 @@
     d rho_a / dt = eq. (10)  [+ delta-SPH density diffusion, optional]
 
 The density rate is evaluated by :func:`density_rate` on the pair geometry of the same pass
-but with the velocity the integrator passes in (see :mod:`sphval.simulation`).
+but with the velocity the integrator passes in (see :mod:`sphval.solver.simulation`).
 Wall particles are fixed: their density evolves (eq. (10)), their acceleration is not used.
 """
 

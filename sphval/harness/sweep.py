@@ -2,7 +2,7 @@
 
 The worker, :func:`simulate_run`, simulates one configuration into a temporary folder
 and returns the files' contents (bytes); the parent writes the cache (see
-:mod:`sphval.cache`). The same function is submitted to a
+:mod:`sphval.harness.cache`). The same function is submitted to a
 ``concurrent.futures.ProcessPoolExecutor`` (``--jobs N``) or to a
 ``dask.distributed.Client`` (``--scheduler ADDRESS``), so Dask workers need no shared
 filesystem, and both give bit-identical results (the solver is deterministic).
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .cache import COMPLETED, FAILED, PENDING, ResultStore
-from .config import ConfigError, SimConfig, from_dict
+from ..solver.config import ConfigError, SimConfig, from_dict
 from .experiments import Experiment, RunSpec
 
 # Measured throughput, particle-steps per second on one core of the reference machine
@@ -55,7 +55,7 @@ def estimate_steps(cfg: SimConfig) -> int:
 
 
 def estimate_particles(cfg: SimConfig) -> tuple[int, int]:
-    from .geometry import initial_state
+    from ..solver.geometry import initial_state
 
     init = initial_state(cfg)
     n = init.position.shape[1]
@@ -85,7 +85,7 @@ class Estimate:
 
 
 def estimate(cfg: SimConfig) -> Estimate:
-    from .simulation import kernel_for
+    from ..solver.simulation import kernel_for
 
     nf, nw = estimate_particles(cfg)
     reach = kernel_for(cfg).support * cfg.h_over_dx
@@ -137,7 +137,7 @@ def simulate_run(cfg_dict: dict, label: str) -> dict:
     traceback in ``error.txt``.
     """
     _exit_when_orphaned()  # already running in a pool worker (its initializer); dask workers
-    from .runner import run_to_directory
+    from ..io.runner import run_to_directory
 
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix="sphval-run-") as tmp:
@@ -210,7 +210,7 @@ def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> st
     wall = max(total / max(jobs, 1), longest)
     lines.append(f"to run: {len(todo)} of {len(planned)} "
                  f"({sum(p.est.particle_steps for p in todo) / 1e6:.1f} M particle-steps, "
-                 f"~{_fmt_seconds(total)} of CPU at the measured throughput (sphval.sweep.MEASURED_RATES), "
+                 f"~{_fmt_seconds(total)} of CPU at the measured throughput (sphval.harness.sweep.MEASURED_RATES), "
                  f"~{_fmt_seconds(wall)} with {jobs} job{'s' if jobs != 1 else ''})")
     return "\n".join(lines)
 
@@ -292,7 +292,7 @@ class _Result:
 
 
 def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict) -> str:
-    from .compare import compare_run
+    from ..validation.compare import compare_run
 
     run = p.run
     old = store.run_info(run.key)  # a rerun keeps the run's other experiments
@@ -406,7 +406,7 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
 def build_report_if_available(experiment_name: str, results, out_dir=None):
     """Call sphval.report.build_report when the report module is installed."""
     try:
-        from .report import build_report
+        from ..report import build_report
     except ImportError:
         return None
     return build_report(experiment_name, results, out_dir)

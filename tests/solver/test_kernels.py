@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from sphval.kernels import KERNELS, TruncatedGaussian, make_kernel
+from sphval.solver.kernels import KERNELS, TruncatedGaussian, make_kernel
 
 H = 0.013  # an arbitrary smoothing length, in metres
 ALL = [(name, dim) for name in KERNELS for dim in (1, 2, 3)]

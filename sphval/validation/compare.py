@@ -9,8 +9,8 @@ What is compared:
 
 * **fronts** -- every front-estimator column (``x_front_<name>_m``) against every
   applicable Martin & Moyce front series (or only ``reference``).  Axes:
-  Z = x_front/a (:func:`~sphval.nondim.front_position`) and
-  T = n t sqrt(g/a) (:func:`~sphval.nondim.martin_moyce_time`).  Metrics: front error,
+  Z = x_front/a (:func:`~sphval.validation.nondim.front_position`) and
+  T = n t sqrt(g/a) (:func:`~sphval.validation.nondim.martin_moyce_time`).  Metrics: front error,
   arrival-time error, best single time shift (positive = simulation ahead).
 * **residual height** -- ``column_height_m`` against Table 6 on τ = t sqrt(g/a), H = η/H0.
 * **analytical** -- for wet-bed runs (downstream_depth > 0) or the cases ``dry-bed-2`` /
@@ -36,7 +36,7 @@ import numpy as np
 import pandas as pd
 
 from . import impact
-from .atomic import write_text_atomic
+from ..io.atomic import write_text_atomic
 from . import metrics as M
 from .analytical import ritter_front_position, stoker_front_position, stoker_state
 from .nondim import (

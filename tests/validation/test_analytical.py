@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from sphval import analytical as A
-from sphval.nondim import front_position, martin_moyce_time
+from sphval.validation import analytical as A
+from sphval.validation.nondim import front_position, martin_moyce_time
 
 G = 9.81
 

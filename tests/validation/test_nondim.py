@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sphval import nondim as nd
-from sphval.reference import data_dir
+from sphval.validation import nondim as nd
+from sphval.validation.reference import data_dir
 
 
 def test_martin_moyce_time_dry_bed_1():

@@ -7,9 +7,9 @@ import json
 import pandas as pd
 import pytest
 
-from sphval.cache import MARKER, ResultStore, load_index, run_key
+from sphval.harness.cache import MARKER, ResultStore, load_index, run_key
 from sphval.cli import main
-from sphval.config import FIELDS, resolve
+from sphval.solver.config import FIELDS, resolve
 
 TINY = 'product = {{ cs = [0.0, 0.12] }}\n[base]\ncase = "dry-bed-1"\ndx = 0.01\nt_end = {t_end}\n{extra}'
 
@@ -123,7 +123,7 @@ def test_failed_run_recorded_and_skipped_unless_retry(tmp_path, capsys):
 
 
 def test_exception_in_worker_is_a_failed_run(tmp_path):
-    from sphval.sweep import simulate_run
+    from sphval.harness.sweep import simulate_run
 
     bad = resolve("dry-bed-1", {"dx": 0.01}).to_dict()
     bad["kernel"] = "no-such-kernel"

@@ -4,7 +4,7 @@ Each CSV starts with ``#`` comment lines (provenance, definitions, caveats) foll
 header row and numeric rows.  :func:`load_reference` returns a :class:`ReferenceSeries`
 holding the two axes used for comparison plus every header comment line verbatim.
 
-The data folder is ``<repo>/data`` (``Path(__file__).resolve().parent.parent / "data"``)
+The data folder is ``<repo>/data`` (``Path(__file__).resolve().parents[2] / "data"``)
 unless the environment variable ``SPHVAL_DATA`` names another folder.
 
 Conventions are checked explicitly: :func:`check_conventions` raises
@@ -143,7 +143,7 @@ def data_dir() -> Path:
     override = os.environ.get(DATA_ENV_VAR)
     if override:
         return Path(override).expanduser().resolve()
-    return Path(__file__).resolve().parent.parent / "data"
+    return Path(__file__).resolve().parents[2] / "data"
 
 
 def list_references() -> list[str]:

@@ -15,15 +15,15 @@ import numpy as np
 import pandas as pd
 import scipy
 
-from . import __version__
+from .. import __version__
 from .atomic import write_atomic, write_text_atomic
-from .config import SimConfig
-from .simulation import Progress, SimulationResult, simulate
+from ..solver.config import SimConfig
+from ..solver.simulation import Progress, SimulationResult, simulate
 
 
 def git_commit() -> str | None:
     """The commit of the sphval source tree, with '+dirty' if it has local changes."""
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the sphval package
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
                                 text=True, timeout=5).stdout.strip()

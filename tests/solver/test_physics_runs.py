@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from sphval.config import resolve
-from sphval.geometry import WALL, tank_geometry
-from sphval.nondim import aspect_ratio_n2, front_position, martin_moyce_time
-from sphval.reference import load_reference
-from sphval.rhs import compute_rates
-from sphval.neighbours import build_pairs
-from sphval.simulation import kernel_for, simulate
-from sphval.walls import outside_count
+from sphval.solver.config import resolve
+from sphval.solver.geometry import WALL, tank_geometry
+from sphval.validation.nondim import aspect_ratio_n2, front_position, martin_moyce_time
+from sphval.validation.reference import load_reference
+from sphval.solver.rhs import compute_rates
+from sphval.solver.neighbours import build_pairs
+from sphval.solver.simulation import kernel_for, simulate
+from sphval.solver.walls import outside_count
 
 
 @pytest.fixture(scope="module")

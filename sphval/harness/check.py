@@ -1,6 +1,6 @@
 """``sphval check NAME``: a pass/fail validation gate over an experiment (``ci``).
 
-The experiment's runs are taken from the cache or run (see :mod:`sphval.sweep`); then
+The experiment's runs are taken from the cache or run (see :mod:`sphval.harness.sweep`); then
 
 1. no run failed and none had escaped particles (meta.json ``max_escaped == 0``);
 2. self-convergence: for resolutions ordered coarse to fine, the RMS ("discrete L2")
@@ -25,7 +25,7 @@ import pandas as pd
 
 from .cache import COMPLETED, ResultStore
 from .experiments import Experiment
-from .nondim import aspect_ratio_n2, front_position, martin_moyce_time
+from ..validation.nondim import aspect_ratio_n2, front_position, martin_moyce_time
 
 DEFAULT_CHECK = {
     "max_escaped": 0,

@@ -5,13 +5,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sphval.config import resolve
-from sphval.equations import PairWeights, pair_geometry
-from sphval.kernels import make_kernel
-from sphval.neighbours import brute_force_pairs, build_pairs, find_pairs, needs_rebuild
-from sphval.rhs import compute_rates, density_rate
-from sphval.simulation import simulate
-from sphval.turbulence import strain_rate
+from sphval.solver.config import resolve
+from sphval.solver.equations import PairWeights, pair_geometry
+from sphval.solver.kernels import make_kernel
+from sphval.solver.neighbours import brute_force_pairs, build_pairs, find_pairs, needs_rebuild
+from sphval.solver.rhs import compute_rates, density_rate
+from sphval.solver.simulation import simulate
+from sphval.solver.turbulence import strain_rate
 
 
 def random_patch(n, dim, seed, dx=0.01):
