@@ -57,10 +57,13 @@ _register(Case(
 ))
 _register(Case(
     "column-3d",
-    "paper 3D: reservoir 0.4 x 0.6 x 0.4 m in a 1.6 x 0.6 m tank, 0.12 m square column (Figs. 8-9)",
+    "paper 3D: reservoir 0.4 x 0.6 x 0.4 m in a 1.6 x 0.6 m tank, 0.12 m square column as tall "
+    "as the water, H = 0.4 m (Figs. 7-9)",
+    # the paper: the column's length, width and height are l, b, H (H the reservoir's depth);
+    # the tank walls' height is not given (0.6 m here, above any splash that matters)
     dict(dim=3, column_width=0.4, column_height=0.4, tank_length=1.6, tank_width=0.6,
          downstream_depth=0.0, tank_height=0.6, dx=0.04, t_end=1.0, sample_interval=0.01,
-         obstacle_x0=0.9, obstacle_x1=1.02, obstacle_y0=0.24, obstacle_y1=0.36,
+         obstacle_x0=0.9, obstacle_x1=1.02, obstacle_y0=0.24, obstacle_y1=0.36, obstacle_height=0.4,
          snapshot_times=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0)),
     paper_dx=0.01, paper_dt=2.0e-5,
 ))

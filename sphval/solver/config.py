@@ -40,6 +40,7 @@ class SimConfig:
     obstacle_x1: float = _f(0.0, "3D only: downstream face of the column [m]")
     obstacle_y0: float = _f(0.0, "3D only: side face of the column nearer y = 0 [m]")
     obstacle_y1: float = _f(0.0, "3D only: other side face of the column [m]")
+    obstacle_height: float = _f(0.0, "3D only: height of the column [m] (0 = as tall as the tank walls)")
 
     # --- discretisation -----------------------------------------------------------------
     dx: float = _f(0.0025, "initial particle spacing [m] (paper: 0.001)")
@@ -57,18 +58,27 @@ class SimConfig:
     # --- turbulence -------------------------------------------------------------------------
     turbulence: str = _f("smagorinsky", "turbulence model (see `sphval list`)")
     cs: float = _f(0.12, "Smagorinsky coefficient Cs, mixing length l = Cs h, eq. (6) (paper: 0.12)")
-    ci: float = _f(0.0066, "Yoshizawa constant C_I: k = C_I l^2 (2 S:S)")
+    ci: float = _f(0.0066, "isotropic constant C_I of Yoshizawa's k = C_I Delta^2 (2 S:S)")
+    k_closure: str = _f("mixing-length", "filter width Delta of the k closure: 'mixing-length' (Delta = Cs h) or 'dalrymple-rogers' (Delta = dx); see `sphval list`")
 
     # --- remedies for the scheme as written (off = the paper exactly) -------------------
     density_diffusion: str = _f("delta-sph", "density diffusion: 'none' (paper as written) or 'delta-sph' (Molteni-Colagrossi)")
     delta: float = _f(0.1, "delta-SPH coefficient (used when density_diffusion = 'delta-sph')")
-    wall_pressure: str = _f("non-negative", "dummy-wall pressure in eq. (11): 'eos' (EOS (15) of the wall's continuity density, can pull: the paper) or 'non-negative' (clamped at 0: walls push, never pull)")
-    artificial_viscosity: float = _f(0.0, "Monaghan artificial viscosity alpha (0 = off, the paper)")
+    wall_model: str = _f("continuity", "how dummy-wall pressure is set (see `sphval list`): 'continuity' (dynamic wall), 'fixed-hydrostatic' or 'adami' (Adami et al. 2012)")
+    wall_pressure: str = _f("non-negative", "clamp on the wall model's pressure in eq. (11): 'eos' (none: can pull) or 'non-negative' (clamped at 0: walls push, never pull)")
+    artificial_viscosity: str = _f("none", "artificial viscosity: 'none' (the paper) or 'monaghan' (coefficient av_alpha)")
+    av_alpha: float = _f(0.01, "Monaghan artificial viscosity coefficient alpha (artificial_viscosity = 'monaghan')")
+
+    # --- gate (optional; the paper's release is instantaneous) ---------------------------
+    gate: str = _f("none", "gate at x = d1 lifted by a prescribed motion: 'none', 'constant-speed', 'constant-acceleration', 'polynomial'")
+    gate_speed: float = _f(1.4, "gate lift speed V [m/s] (gate = 'constant-speed'; 0 = a gate that stays closed)")
+    gate_acceleration: float = _f(10.0, "gate lift acceleration a [m/s^2] (gate = 'constant-acceleration')")
+    gate_coefficients: tuple = _f((), "gate lift z = sum_k c_k t^k, the coefficients c_1, c_2, ... [m/s^k] (gate = 'polynomial')")
 
     # --- time integration -------------------------------------------------------------------
     integrator: str = _f("leapfrog", "time integrator (kick-drift-kick leapfrog, one force evaluation per step)")
     timestep: str = _f("adaptive", "'adaptive' (CFL, force and viscous limits) or 'fixed'")
-    dt: float = _f(5.0e-6, "time step when timestep = 'fixed' [s] (paper: 5e-6 in 2D, 2e-5 in 3D)")
+    dt: float = _f(5.0e-6, "time step when timestep = 'fixed' [s] (paper: 5e-6 in 2D at dx = 1 mm, 2e-5 in 3D at 0.01 m; the 'paper' scheme scales it with dx)")
     cfl: float = _f(0.2, "acoustic CFL number: dt <= cfl h / (c + max|u|)")
     force_cfl: float = _f(0.25, "force limit: dt <= force_cfl sqrt(h / max|a|)")
     viscous_cfl: float = _f(0.125, "viscous limit: dt <= viscous_cfl h^2 / (nu + max nu_t)")
@@ -104,34 +114,75 @@ class SimConfig:
 FIELDS = {f.name: f for f in fields(SimConfig)}
 
 
-# The settings in which the default departs from Yang & Peng's scheme as written, with the
-# paper's values (it gives no h/dx: 1.3 is the value the "as written" runs use) and why the
-# default differs. Every run records all of them in config.json.
+# The paper's scheme as one named scheme (``--scheme paper``, ``scheme = "paper"`` in an
+# experiment): the settings in which it differs from the default, or which the paper leaves
+# open and we had to choose, with the paper's value where it gives one. Every run records all
+# of them in config.json. ``timestep = "fixed"`` comes with dt from :func:`paper_dt`.
 PAPER_AS_WRITTEN = {
     "kernel": "double-cosine",
     "h_over_dx": 1.3,
     "density_diffusion": "none",
     "wall_pressure": "eos",
-    "artificial_viscosity": 0.0,
+    "artificial_viscosity": "none",
+    "timestep": "fixed",
+    "wall_model": "continuity",
+    "k_closure": "mixing-length",
+}
+# what the paper says about each setting: "specified" (its value is the paper's) or
+# "open" (the paper does not say; the value is our choice, named in SCHEME_REASONS)
+PAPER_SPECIFIES = {
+    "kernel": "specified", "h_over_dx": "open", "density_diffusion": "specified",
+    "wall_pressure": "open", "artificial_viscosity": "specified", "timestep": "specified",
+    "wall_model": "open", "k_closure": "open",
 }
 SCHEME_REASONS = {
     "kernel": "the double-cosine lattice rearranges under its own weight (at every h/dx "
               "tried); Wendland C2 keeps it",
-    "h_over_dx": "not given by the paper; 1.5 is the usual choice with Wendland C2",
+    "h_over_dx": "not given by the paper; 1.3 for the paper's scheme, 1.5 is the usual choice "
+                 "with Wendland C2",
     "density_diffusion": "the smallest standard remedy for the pressure checkerboard of the "
                          "scheme as written",
-    "wall_pressure": "EOS (15) gives a receding dummy wall a negative pressure that holds "
-                     "fluid on the wall",
+    "wall_pressure": "not given by the paper; EOS (15) gives a receding dummy wall a negative "
+                     "pressure that holds fluid on the wall, the default clamps it at 0",
     "artificial_viscosity": "off in both: it slows the front",
+    "timestep": "the paper's fixed dt (5e-6 s at dx = 1 mm in 2D, 2e-5 s at 0.01 m in 3D), "
+                "scaled with dx at other spacings (a choice: constant c dt / dx); the default "
+                "adapts dt to the CFL, force and viscous limits",
+    "wall_model": "not given by the paper (dummy particles only): both use the dynamic wall "
+                  "(density by continuity, pressure by EOS (15)); 'fixed-hydrostatic' and "
+                  "'adami' are the alternatives",
+    "k_closure": "the paper's k = -R_ii/2 is circular: both use k = C_I (Cs h)^2 2S:S; "
+                 "'dalrymple-rogers' (k = C_I dx^2 2S:S) is the alternative",
 }
+SCHEMES = {"default": {}, "paper": PAPER_AS_WRITTEN}
+
+
+def paper_dt(case: str, dx: float) -> float:
+    """The paper's fixed time step at spacing ``dx``: ``Case.paper_dt`` at ``Case.paper_dx``
+    (5e-6 s at 1 mm in 2D, 2e-5 s at 0.01 m in 3D), scaled linearly with dx at other
+    spacings. A choice (the paper ran one dx per case): it keeps the acoustic Courant number
+    c dt / dx the paper's (0.175 in 2D, 0.07 in 3D)."""
+    from .cases import CASES
+
+    c = CASES[case]
+    return c.paper_dt * dx / c.paper_dx
 
 
 def scheme_of(config: dict[str, Any]) -> str:
     """'paper as written', 'default', or 'custom: ...' (the settings that differ from the
-    default) for a configuration's scheme settings (:data:`PAPER_AS_WRITTEN`)."""
+    default) for a configuration's scheme settings (:data:`PAPER_AS_WRITTEN`; the paper's
+    scheme also needs the dt of :func:`paper_dt`)."""
     get = {k: config.get(k, FIELDS[k].default) for k in PAPER_AS_WRITTEN}
     if all(get[k] == v for k, v in PAPER_AS_WRITTEN.items()):
-        return "paper as written"
+        case, dx = config.get("case", FIELDS["case"].default), config.get("dx", FIELDS["dx"].default)
+        dt = config.get("dt", FIELDS["dt"].default)
+        try:
+            want = paper_dt(case, dx)
+        except KeyError:
+            want = None
+        if want is not None and math.isclose(dt, want, rel_tol=1e-9):
+            return "paper as written"
+        return f"custom: paper's settings with dt={dt:g}"
     diff = [f"{k}={get[k]}" for k in PAPER_AS_WRITTEN if get[k] != FIELDS[k].default]
     return "default" if not diff else "custom: " + ", ".join(diff)
 
@@ -187,23 +238,22 @@ def _range(name, value, lo, hi, lo_open=False, hi_open=False):
 
 
 def validate(cfg: SimConfig) -> SimConfig:
-    """Check every field; return the config unchanged or raise ConfigError."""
+    """Check every field; return the config unchanged or raise ConfigError. The allowed
+    model names come from the registries of :mod:`sphval.solver.models`."""
     from .cases import CASES
     from .fronts import FRONT_ESTIMATORS
-    from .kernels import KERNELS
-    from .turbulence import TURBULENCE_MODELS
+    from .models import REGISTRIES
 
-    def choice(name, value, allowed):
+    def choice(name, value, allowed, hint=""):
         if value not in allowed:
-            raise ConfigError(f"{name}={value!r} is not known; allowed: {', '.join(allowed)}")
+            raise ConfigError(f"{name}={value!r} is not known; allowed: {', '.join(allowed)}{hint}")
 
     choice("case", cfg.case, CASES)
-    choice("kernel", cfg.kernel, KERNELS)
-    choice("turbulence", cfg.turbulence, TURBULENCE_MODELS)
-    choice("density_diffusion", cfg.density_diffusion, ("none", "delta-sph"))
-    choice("wall_pressure", cfg.wall_pressure, ("eos", "non-negative"))
+    for selector, (_, registry) in REGISTRIES.items():
+        hint = (" (alpha is now av_alpha: set artificial_viscosity=monaghan av_alpha=VALUE)"
+                if selector == "artificial_viscosity" else "")
+        choice(selector, getattr(cfg, selector), registry, hint)
     choice("integrator", cfg.integrator, ("leapfrog",))
-    choice("timestep", cfg.timestep, ("adaptive", "fixed"))
     choice("front_estimator", cfg.front_estimator, FRONT_ESTIMATORS)
     if cfg.dim not in (2, 3):
         raise ConfigError(f"dim={cfg.dim!r} is out of range; allowed 2 or 3")
@@ -219,7 +269,17 @@ def validate(cfg: SimConfig) -> SimConfig:
     _range("viscosity", cfg.viscosity, 0.0, 1e3)
     _range("gravity", cfg.gravity, 0.0, 100.0)
     _range("delta", cfg.delta, 0.0, 1.0)
-    _range("artificial_viscosity", cfg.artificial_viscosity, 0.0, 1.0)
+    _range("av_alpha", cfg.av_alpha, 0.0, 1.0)
+    _range("gate_speed", cfg.gate_speed, 0.0, 100.0)
+    _range("gate_acceleration", cfg.gate_acceleration, 0.0, 1e4, lo_open=True)
+    for c in cfg.gate_coefficients:
+        _range("gate_coefficients", c, -1e6, 1e6)
+    if cfg.gate == "polynomial" and not cfg.gate_coefficients:
+        raise ConfigError("gate_coefficients is empty; gate = 'polynomial' needs c_1, c_2, ...")
+    if cfg.gate != "none" and cfg.downstream_depth > 0:
+        raise ConfigError(f"gate={cfg.gate!r} with downstream_depth={cfg.downstream_depth}: "
+                          "a gate needs a dry bed; allowed downstream_depth = 0")
+    _range("obstacle_height", cfg.obstacle_height, 0.0, 100.0)
     _range("dt", cfg.dt, 0.0, 1.0, lo_open=True)
     _range("cfl", cfg.cfl, 0.0, 1.0, lo_open=True)
     _range("force_cfl", cfg.force_cfl, 0.0, 1.0, lo_open=True)
@@ -252,28 +312,64 @@ def validate(cfg: SimConfig) -> SimConfig:
     return cfg
 
 
-def resolve(case: str, overrides: dict[str, Any] | None = None) -> SimConfig:
-    """Field defaults, then the case preset, then ``overrides``; validated."""
+def canonical(cfg: SimConfig) -> SimConfig:
+    """The parameters of every model that is not selected (e.g. ``cs`` with ``turbulence =
+    "none"``, ``delta`` with ``density_diffusion = "none"``, ``dt`` with an adaptive step) set
+    to their field defaults: two configurations that run the same physics get the same
+    config.json and the same cache key."""
+    from .models import canonical_parameters
+
+    values = {f: getattr(cfg, f) for f in FIELDS}
+    return dataclasses.replace(cfg, **canonical_parameters(
+        values, {f: FIELDS[f].default for f in FIELDS}))
+
+
+def resolve(case: str, overrides: dict[str, Any] | None = None,
+            scheme: str | None = None) -> SimConfig:
+    """Field defaults, then the case preset, then the named ``scheme`` (:data:`SCHEMES`;
+    ``overrides`` may name it as ``"scheme"``), then ``overrides``; validated and
+    canonicalised (:func:`canonical`)."""
     from .cases import CASES
 
     if case not in CASES:
         raise ConfigError(f"unknown case {case!r}; allowed: {', '.join(CASES)}")
+    overrides = dict(overrides or {})
+    scheme = overrides.pop("scheme", None) if scheme is None else scheme
+    overrides.pop("scheme", None)
+    scheme = "default" if scheme is None else str(scheme)
+    if scheme not in SCHEMES:
+        raise ConfigError(f"scheme={scheme!r} is not known; allowed: {', '.join(SCHEMES)}")
     values = dict(CASES[case].defaults)
     values["case"] = case
-    for key, value in (overrides or {}).items():
+    preset = {k: v for k, v in SCHEMES[scheme].items() if k not in overrides}
+    values.update(preset)
+    for key, value in overrides.items():
         values[key] = coerce(key, value)
     for key in values:
         if key not in FIELDS:
             raise ConfigError(f"unknown configuration key {key!r}")
-    if "snapshot_times" not in (overrides or {}):
+    if preset.get("timestep") == "fixed" and "dt" not in overrides:
+        values["dt"] = paper_dt(case, values.get("dx", FIELDS["dx"].default))
+    if "snapshot_times" not in overrides:
         # the preset's snapshot times that fall inside a shortened run
         t_end = values.get("t_end", FIELDS["t_end"].default)
         values["snapshot_times"] = tuple(t for t in values.get("snapshot_times", ()) if t <= t_end)
-    return validate(SimConfig(**values))
+    return canonical(validate(SimConfig(**values)))
+
+
+def _legacy(d: dict[str, Any]) -> dict[str, Any]:
+    """Read a config.json written before the model registries: ``artificial_viscosity`` was
+    the coefficient alpha (0 = off)."""
+    av = d.get("artificial_viscosity")
+    if isinstance(av, (int, float)) and not isinstance(av, bool):
+        d["artificial_viscosity"] = "monaghan" if av > 0 else "none"
+        if av > 0:
+            d["av_alpha"] = float(av)
+    return d
 
 
 def from_dict(d: dict[str, Any]) -> SimConfig:
     """Rebuild a config from ``config.json`` (keys must all be known)."""
-    d = dict(d)
+    d = _legacy(dict(d))
     values = {k: coerce(k, v) for k, v in d.items()}
-    return validate(SimConfig(**values))
+    return canonical(validate(SimConfig(**values)))

@@ -17,6 +17,8 @@ Conventions (2D and 3D alike; the vertical axis is the last coordinate):
   surface, rho = rho0 + P / c^2 (the inverse of EOS (15)), so a column at rest starts in
   equilibrium. Wall particles take the hydrostatic value of the water above them.
 * Every particle has mass m = rho0 dx^d.
+* The optional gate (:func:`sphval.solver.walls.gate_positions`) comes last, after every
+  fixed wall particle, with the hydrostatic density of the column it holds.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from .eos import density_from_pressure
 FLUID = 0
 WALL = 1  # tank walls
 OBSTACLE = 2  # wall particles of an obstacle (the 3D column)
+GATE = 3  # wall particles of the optional gate (they move; always last in the arrays)
 
 
 @dataclass(frozen=True)
@@ -84,8 +87,9 @@ def tank_geometry(cfg: SimConfig) -> TankGeometry:
             water.append(Box((cfg.column_width, 0.0, 0.0), (cfg.tank_length, B, cfg.downstream_depth)))
         obstacles = []
         if cfg.obstacle_x1 > cfg.obstacle_x0 and cfg.obstacle_y1 > cfg.obstacle_y0:
+            top = cfg.obstacle_height if cfg.obstacle_height > 0 else cfg.tank_height
             obstacles.append(Box((cfg.obstacle_x0, cfg.obstacle_y0, 0.0),
-                                 (cfg.obstacle_x1, cfg.obstacle_y1, cfg.tank_height)))
+                                 (cfg.obstacle_x1, cfg.obstacle_y1, top)))
     return TankGeometry(d, cfg.tank_length, cfg.tank_width, cfg.tank_height,
                         tuple(water), tuple(obstacles))
 
@@ -167,20 +171,31 @@ class InitialState:
     density: np.ndarray  # (N,)
     mass: np.ndarray  # (N,)
     n_fluid: int
-    kind: np.ndarray  # (N,) FLUID, WALL or OBSTACLE
+    kind: np.ndarray  # (N,) FLUID, WALL, OBSTACLE or GATE
+    pressure: np.ndarray | None = None  # (N,) the initial hydrostatic pressure rho0 g (eta - z)
 
 
 def initial_state(cfg: SimConfig) -> InitialState:
-    """Lattice particles with hydrostatic density, fluid first, then walls."""
+    """Lattice particles with hydrostatic density, fluid first, then walls (the gate last)."""
+    from .walls import gate_positions
+
     geom = tank_geometry(cfg)
     fluid = fluid_positions(geom, cfg.dx)
     wall, wall_kind = wall_positions(geom, cfg.dx, cfg.wall_layers)
-    pos = np.ascontiguousarray(np.concatenate([fluid, wall], axis=1))
-    depth = np.maximum(surface_height(geom, pos) - pos[-1], 0.0)
+    parts, kinds = [fluid, wall], [wall_kind]
+    if cfg.gate != "none":
+        gate = gate_positions(cfg, geom)
+        parts.append(gate)
+        kinds.append(np.full(gate.shape[1], GATE, dtype=np.int8))
+    pos = np.ascontiguousarray(np.concatenate(parts, axis=1))
+    eta = surface_height(geom, pos)
+    if cfg.gate != "none":  # the gate holds the column: the column's surface above it
+        eta[-kinds[-1].size:] = cfg.column_height
+    depth = np.maximum(eta - pos[-1], 0.0)
     # wall particles above the water surface stay at rho0; those below it continue the profile
     pressure = cfg.rho0 * cfg.gravity * depth
     density = density_from_pressure(pressure, cfg.rho0, cfg.sound_speed)
     n = pos.shape[1]
     mass = np.full(n, cfg.rho0 * cfg.dx**cfg.dim)
-    kind = np.concatenate([np.full(fluid.shape[1], FLUID, dtype=np.int8), wall_kind])
-    return InitialState(pos, density, mass, fluid.shape[1], kind)
+    kind = np.concatenate([np.full(fluid.shape[1], FLUID, dtype=np.int8)] + kinds)
+    return InitialState(pos, density, mass, fluid.shape[1], kind, pressure)

@@ -6,7 +6,8 @@ than ``support * h`` can be missing). Pairs are sorted by (i, j) with i < j, so 
 same positions always give the same list and the same floating-point sums. Pairs of two
 wall particles are never searched: fixed walls do not interact with each other. Fluid-fluid
 pairs come from a tree of the fluid (rebuilt), fluid-wall pairs from querying it against a
-tree of the walls, which never move and so is built once per run.
+tree of the fixed walls, which never move and so is built once per run; a moving wall (the
+gate) gets its own tree at every rebuild.
 """
 
 from __future__ import annotations
@@ -65,24 +66,32 @@ def brute_force_pairs(position: np.ndarray, radius: float) -> tuple[np.ndarray, 
 
 
 def build_pairs(position: np.ndarray, n_fluid: int, radius: float, n_builds: int = 1,
-                wall_tree: cKDTree | None = None) -> PairList:
+                wall_tree: cKDTree | None = None, n_fixed: int | None = None) -> PairList:
     """Pairs with at least one fluid particle (fluid indices are < n_fluid), sorted by (i, j).
 
-    ``wall_tree`` is the tree of ``position[:, n_fluid:]`` from an earlier build (the walls
-    are fixed); it is built here when not given.
+    ``wall_tree`` is the tree of the fixed walls ``position[:, n_fluid:n_fixed]`` from an
+    earlier build (they never move); it is built here when not given. Particles from
+    ``n_fixed`` on (default: none) are moving walls (the gate): their tree is rebuilt at
+    every build, since they move.
     """
     n = position.shape[1]
+    n_fixed = n if n_fixed is None else n_fixed
     fluid = position[:, :n_fluid]
     fluid_tree = cKDTree(fluid.T)
     if n == n_fluid or n_fluid == 0:
         i, j = find_pairs(fluid, radius, fluid_tree)
         return PairList(i, j, radius, position.copy(), n_builds, None)
-    wall_tree = cKDTree(position[:, n_fluid:].T) if wall_tree is None else wall_tree
+    wall_tree = cKDTree(position[:, n_fluid:n_fixed].T) if wall_tree is None else wall_tree
     ff_i, ff_j = _tree_pairs(fluid_tree, radius)
     fw = fluid_tree.sparse_distance_matrix(wall_tree, radius, output_type="ndarray")
-    i = np.concatenate([ff_i, fw["i"].astype(np.intp)])
-    j = np.concatenate([ff_j, fw["j"].astype(np.intp) + n_fluid])
-    i, j = _sorted(i, j)
+    parts_i = [ff_i, fw["i"].astype(np.intp)]
+    parts_j = [ff_j, fw["j"].astype(np.intp) + n_fluid]
+    if n_fixed < n:
+        moving = cKDTree(position[:, n_fixed:].T)
+        fm = fluid_tree.sparse_distance_matrix(moving, radius, output_type="ndarray")
+        parts_i.append(fm["i"].astype(np.intp))
+        parts_j.append(fm["j"].astype(np.intp) + n_fixed)
+    i, j = _sorted(np.concatenate(parts_i), np.concatenate(parts_j))
     return PairList(i, j, radius, position.copy(), n_builds, wall_tree)
 
 

@@ -14,6 +14,13 @@ Euler for sound waves and grows a checkerboard within a few hundred steps.) The
 continuity sum reuses the pair geometry of the last force pass, so each step evaluates the
 kernel once. The viscous and turbulent terms see the half-step velocity U^{n+1/2}.
 
+Walls: the wall model's pass (:mod:`sphval.solver.walls`) runs inside each force pass, before
+the pair terms; its fixed inputs are built once (:func:`wall_context`). The wall model's wall
+density is written back into the state after each pass (for the ``continuity`` model it is
+the evolved density itself). An optional gate (``gate``) is moved to its prescribed height
+after each drift (its velocity at the half step, as the fluid's), mirrors fluid back while it
+stands, and is cut from the arrays (it is always last) once it is clear of the water.
+
 Time step (``timestep = "adaptive"``, the default): the smallest of the acoustic limit
 cfl h / (c + max|U|), the force limit force_cfl sqrt(h / max|a|) and the viscous limit
 viscous_cfl h^2 / (mu/rho0 + max nu_t); the limit that set each step is counted.
@@ -30,11 +37,19 @@ import numpy as np
 
 from .config import SimConfig
 from .diagnostics import sample
-from .geometry import initial_state, tank_geometry
+from .geometry import GATE, initial_state, tank_geometry
 from .kernels import make_kernel
 from .neighbours import build_pairs, needs_rebuild
 from .rhs import compute_rates, density_rate
-from .walls import outside_count, reflect_obstacles, reflect_tank
+from .walls import (
+    WallContext,
+    gate_is_clear,
+    gate_lift,
+    outside_count,
+    reflect_gate,
+    reflect_obstacles,
+    reflect_tank,
+)
 
 
 @dataclass
@@ -64,6 +79,7 @@ class SimulationResult:
     mass: np.ndarray
     kind: np.ndarray
     snapshots_written: list = field(default_factory=list)
+    gate_removed_at: float | None = None  # time the gate was cut from the run (None: no gate)
 
     @property
     def particle_steps_per_s(self) -> float:
@@ -73,6 +89,16 @@ class SimulationResult:
 
 def kernel_for(cfg: SimConfig):
     return make_kernel(cfg.kernel, cfg.dim, cfg.gaussian_cutoff if cfg.kernel == "gaussian" else None)
+
+
+def wall_context(cfg: SimConfig, init, n: int | None = None) -> WallContext:
+    """The wall models' fixed inputs: the initial hydrostatic wall pressure, the walls'
+    prescribed acceleration (zero but for the gate) and the gravity vector."""
+    nf = init.n_fluid
+    n = init.position.shape[1] if n is None else n
+    acc = [np.zeros(n - nf) for _ in range(cfg.dim)]
+    return WallContext(nf, init.pressure[nf:n].copy(), acc,
+                       tuple([0.0] * (cfg.dim - 1) + [-cfg.gravity]))
 
 
 def choose_dt(cfg: SimConfig, state: State, rates, n_fluid: int) -> tuple[float, str]:
@@ -140,11 +166,24 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     nf = init.n_fluid
     n = init.position.shape[1]
     mass = init.mass
+    kind = init.kind
     state = State(init.position.copy(), np.zeros_like(init.position), init.density.copy())
+    walls = wall_context(cfg, init)
+    # the gate: its particles are the last ones; n_fixed = fluid + fixed walls
+    gate = np.flatnonzero(kind == GATE)
+    n_fixed = n - gate.size
+    gate_z0 = state.position[-1][gate].copy()
+    gate_x = (cfg.column_width, cfg.column_width + cfg.wall_layers * cfg.dx)
+    gate_removed_at = None
     skin = cfg.skin * cfg.h
     radius = kernel.support * cfg.h + skin
-    pairs = build_pairs(state.position, nf, radius)
-    rates = compute_rates(cfg, kernel, pairs, state.position, state.velocity, state.density, mass, nf)
+    pairs = build_pairs(state.position, nf, radius, n_fixed=n_fixed)
+    if gate.size:
+        _, _, a0 = gate_lift(cfg, 0.0)
+        walls.wall_acceleration[-1][gate - nf] = a0
+    rates = compute_rates(cfg, kernel, pairs, state.position, state.velocity, state.density, mass,
+                          nf, walls)
+    state.density[nf:] = rates.density[nf:]
 
     rows = []
     reflections = 0
@@ -158,14 +197,14 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     eps_t = 1e-9 * cfg.t_end
 
     def record():
-        rows.append(sample(cfg, kernel, geom, pairs, state, rates, mass, init.kind, nf, reflections, dt,
+        rows.append(sample(cfg, kernel, geom, pairs, state, rates, mass, kind, nf, reflections, dt,
                            dt_limit, outside_count(state.position, nf, geom)))
 
     def snapshots():
         nonlocal snap_next
         while snap_next < len(snap_times) and state.t >= snap_times[snap_next] - eps_t:
             if on_snapshot is not None:
-                on_snapshot(snap_next, state, rates.pressure, init.kind)
+                on_snapshot(snap_next, state, rates.pressure, kind)
             snap_next += 1
 
     record()
@@ -182,15 +221,34 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         pos, vel, rho = state.position, state.velocity, state.density
         for d in range(cfg.dim):  # kick (fluid only: walls are fixed)
             vel[d][:nf] += half * rates.acceleration[d][:nf]
+        if gate.size:  # the gate's velocity at the half step, as the fluid's
+            vel[-1][gate] = gate_lift(cfg, state.t + half)[1]
         rho += dt * density_rate(cfg, rates, vel, mass, nf)
         for d in range(cfg.dim):  # drift
             pos[d][:nf] += dt * vel[d][:nf]
         reflections += reflect_tank(pos, vel, nf, geom)
         if geom.obstacles:
             reflections += reflect_obstacles(pos, vel, nf, geom)
+        if gate.size:
+            z_b, v_b, a_b = gate_lift(cfg, state.t + dt)
+            pos[-1][gate] = gate_z0 + z_b
+            walls.wall_acceleration[-1][gate - nf] = a_b
+            reflections += reflect_gate(pos, vel, nf, *gate_x, z_b, v_b)
+            if gate_is_clear(cfg, z_b, pos, nf, kernel.support):
+                # removed: cut the gate's rows (they are the last ones) and rebuild the pairs
+                state.position = pos = np.ascontiguousarray(pos[:, :n_fixed])
+                state.velocity = vel = np.ascontiguousarray(vel[:, :n_fixed])
+                state.density = rho = rho[:n_fixed].copy()
+                mass, kind = mass[:n_fixed], kind[:n_fixed]
+                walls = wall_context(cfg, init, n_fixed)
+                gate = gate[:0]
+                gate_removed_at = state.t + dt
+                pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1, pairs.wall_tree)
         if needs_rebuild(pairs, pos, skin):
-            pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1, pairs.wall_tree)
-        rates = compute_rates(cfg, kernel, pairs, pos, vel, rho, mass, nf)
+            pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1, pairs.wall_tree,
+                                n_fixed=n_fixed)
+        rates = compute_rates(cfg, kernel, pairs, pos, vel, rho, mass, nf, walls)
+        rho[nf:] = rates.density[nf:]
         for d in range(cfg.dim):  # second kick
             vel[d][:nf] += half * rates.acceleration[d][:nf]
         state.t += dt
@@ -214,7 +272,8 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         progress.close()
     wall = time.perf_counter() - t0
     return SimulationResult(cfg, status, reason, rows, nf, n - nf, state.step, wall,
-                            pairs.n_builds, counts, state, mass, init.kind)
+                            pairs.n_builds, counts, state, mass, kind,
+                            gate_removed_at=gate_removed_at)
 
 
 def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:

@@ -8,17 +8,18 @@ which is exact for a uniform field; wall particles take part as neighbours with 
 (so the no-slip wall shears the fluid). S_kl = (G_kl + G_lk) / 2.
 
 Closure. Eq. (6): nu_t = l^2 sqrt(2 S:S) with l = Cs h. The paper's k = -R_ii/2 is circular,
-so k follows Yoshizawa's model k = C_I l^2 (2 S:S) (C_I = 0.0066 by default, a
-configuration value). Eq. (5): R = 2 nu_t S - (2/3) k I. With Cs = 0 both nu_t and k
+so k needs a closure of Yoshizawa's form k = C_I Delta^2 (2 S:S) (C_I = 0.0066 by default, a
+configuration value), and the filter width Delta is a choice (``k_closure``):
+``mixing-length`` takes Delta = l = Cs h (the default), ``dalrymple-rogers`` takes
+Delta = dx, the form of Dalrymple & Rogers (2006) and DualSPHysics (about
+(h/dx)^2 / Cs^2 = 30-40 times larger k at h = 1.3-1.5 dx, Cs = 0.12). Eq. (5): R = 2 nu_t S - (2/3) k I. With Cs = 0 both nu_t and k
 are exactly zero, so the Reynolds-stress term adds exact zeros: bit-for-bit the laminar
 model. R is computed for fluid particles only; wall particles carry R = 0.
 
-Models are registered in ``TURBULENCE_MODELS``: ``none`` (laminar) and ``smagorinsky``.
+The models are registered in :mod:`sphval.solver.models` (``TURBULENCE``, ``K_CLOSURES``).
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -59,10 +60,17 @@ def eddy_viscosity(S2: np.ndarray, cs: float, h: float) -> np.ndarray:
     return l * l * np.sqrt(S2)
 
 
-def yoshizawa_k(S2: np.ndarray, cs: float, ci: float, h: float) -> np.ndarray:
-    """Turbulent kinetic energy closure k = C_I l^2 (2 S:S), l = Cs h (Yoshizawa)."""
+def mixing_length_k(S2: np.ndarray, cs: float, ci: float, h: float) -> np.ndarray:
+    """Turbulent kinetic energy k = C_I l^2 (2 S:S) with the mixing length l = Cs h of eq. (6)
+    as the filter width (Yoshizawa's form; the default ``k_closure = "mixing-length"``)."""
     l = cs * h
     return ci * l * l * S2
+
+
+def dalrymple_rogers_k(S2: np.ndarray, ci: float, dx: float) -> np.ndarray:
+    """Turbulent kinetic energy k = C_I dx^2 (2 S:S): Yoshizawa's form with the particle
+    spacing as the filter width (Dalrymple & Rogers 2006; DualSPHysics)."""
+    return ci * dx * dx * S2
 
 
 def reynolds_stress(S: dict, nu_t, k, dim: int) -> dict:
@@ -85,17 +93,3 @@ def reynolds_stress_pair(pg: PairGeometry, R_over_rho: dict, dim: int) -> list:
         for row, r_comp in terms:
             out[row] = Rab * r_comp if out[row] is None else out[row] + Rab * r_comp
     return out
-
-
-@dataclass(frozen=True)
-class TurbulenceModel:
-    name: str
-    description: str
-
-
-TURBULENCE_MODELS = {
-    "none": TurbulenceModel("none", "laminar: eq. (14) without the Reynolds-stress term (13)"),
-    "smagorinsky": TurbulenceModel(
-        "smagorinsky",
-        "mixing-length eddy viscosity, eqs. (5)-(6), l = Cs h, Yoshizawa k = C_I l^2 2S:S"),
-}

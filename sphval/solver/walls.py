@@ -1,16 +1,197 @@
-"""Mirror reflection of fluid particles that cross a wall (the paper's last line of defence).
+"""Walls: the dummy-particle wall models, the optional gate, and mirror reflection.
 
-A fluid particle found behind a wall plane is put back by reflecting its position in
-the plane, and the velocity component normal to the wall is reversed. Tank walls are
-the planes of the interior box (open at the top); an obstacle (3D column) sends a particle
-that entered it back out through the face it penetrated least.
+Wall models (registered in :mod:`sphval.solver.models` as ``WALL_MODELS``). The paper
+(section 3) says only that fixed dummy particles, one layer on the wall and two outside it,
+replace the wall; how their density and pressure are set is left open. Each model is a
+*pass* over the fluid-wall pairs that runs BEFORE the pair-force pass and returns
+per-particle arrays (:class:`WallState`): the pressure, the density and the velocity that
+the pair terms of eqs. (11)-(13) consume. The fluid rows are the fluid's own (EOS (15) of
+its density, its velocity); the models differ in the wall rows:
+
+* ``continuity`` (:func:`continuity_wall_pass`): the wall's density is evolved by the
+  continuity equation (10) like the fluid's, its pressure is EOS (15) of it (a "dynamic"
+  wall; the default, and what the code always did);
+* ``fixed-hydrostatic`` (:func:`fixed_hydrostatic_wall_pass`): the wall's pressure is the
+  initial hydrostatic field rho0 g (eta - z) (0 where no water stood above it), never
+  evolved; its density is EOS (15) inverted;
+* ``adami`` (:func:`adami_wall_pass`): Adami, Hu & Adams (2012), eq. (27): the wall's
+  pressure is extrapolated from its fluid neighbours f,
+  p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f (r_w - r_f) W_wf] / sum_f W_wf,
+  its density is EOS (15) inverted (their eq. (28) with the linear EOS), and its velocity
+  in the viscous and strain-rate terms is mirrored for no-slip, u_w = 2 v_w - u~_w with
+  u~_w = sum_f v_f W_wf / sum_f W_wf (their eqs. (22)-(23)). The continuity equation (10)
+  sees the wall's prescribed velocity v_w (a wall does not move with the mirrored velocity).
+  A wall particle without fluid neighbours has p = 0, rho = rho0, u = v_w.
+
+The gate (``gate`` != "none"): one slab of ``wall_layers`` columns of wall particles on the
+downstream face x = d1 of the reservoir, from the bed to the top of the tank walls, lifted
+by a prescribed motion z_b(t) (:func:`gate_lift`) and removed from the run once its bottom
+edge is a kernel support above the highest fluid particle. While it stands, fluid that enters
+the slab is mirrored back through the face it penetrated least (:func:`reflect_gate`).
+
+Mirror reflection (the paper's last line of defence): a fluid particle found behind a wall
+plane is put back by reflecting its position in the plane, and the velocity component normal
+to the wall is reversed. Tank walls are the planes of the interior box (open at the top); an
+obstacle (3D column) sends a particle that entered it back out through the face it
+penetrated least.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from .eos import density_from_pressure
 from .geometry import TankGeometry
+
+
+# ----------------------------------------------------------------------------- wall models
+@dataclass
+class WallContext:
+    """What the wall passes need beyond the state (fixed per run, except the gate's motion).
+
+    Arrays are over the wall particles only (index ``n_fluid`` onwards)."""
+
+    n_fluid: int
+    hydrostatic_pressure: np.ndarray  # initial rho0 g (eta - z) of every wall particle [Pa]
+    wall_acceleration: list  # per dimension: prescribed acceleration a_w [m/s^2]
+    gravity: tuple  # the gravity vector g [m/s^2]
+
+
+@dataclass
+class WallState:
+    """The per-particle arrays the pair terms consume (fluid rows: the fluid's own)."""
+
+    pressure: np.ndarray  # (N,) P in eq. (11)
+    density: np.ndarray  # (N,) rho in eqs. (11)-(13)
+    velocity: list  # per dimension (N,): U in the viscous term (12) and the strain rate
+
+
+def continuity_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallState:
+    """Dynamic wall: density by continuity eq. (10) (evolved by the integrator), pressure by
+    EOS (15) of it, as for the fluid (``pressure`` already holds EOS (15) for every row)."""
+    return WallState(pressure, density, velocity)
+
+
+def fixed_hydrostatic_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallState:
+    """Wall pressure = the initial hydrostatic field rho0 g (eta - z), never evolved; wall
+    density from EOS (15) inverted."""
+    nf = ctx.n_fluid
+    pressure = pressure.copy()
+    pressure[nf:] = ctx.hydrostatic_pressure
+    density = density.copy()
+    density[nf:] = density_from_pressure(ctx.hydrostatic_pressure, cfg.rho0, cfg.sound_speed)
+    return WallState(pressure, density, velocity)
+
+
+def adami_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallState:
+    """Adami, Hu & Adams (2012), eqs. (22)-(23), (27)-(28): wall pressure extrapolated from
+    the fluid with the gravity and wall-acceleration term, density from EOS (15) inverted,
+    velocity mirrored for no-slip (2 v_w - u~_w) for the viscous and strain-rate terms."""
+    nf = ctx.n_fluid
+    n = len(density)
+    nw = n - nf
+    fw = np.flatnonzero(pg.j >= nf)  # fluid-wall pairs: i fluid (i < j), j wall
+    f, w_idx = pg.i[fw], pg.j[fw] - nf
+    wgt = kernel.w(np.sqrt(pg.r2[fw]), cfg.h)
+    sum_w = np.bincount(w_idx, wgt, nw)
+    num = np.bincount(w_idx, pressure[f] * wgt, nw)
+    rho_w = density[f] * wgt
+    for d in range(cfg.dim):
+        # r_w - r_f = -(r_f - r_w) = -rij
+        body = ctx.gravity[d] - ctx.wall_acceleration[d]
+        num = num + body * np.bincount(w_idx, -pg.rij[d][fw] * rho_w, nw)
+    has = sum_w > 0.0
+    safe = np.where(has, sum_w, 1.0)
+    p_wall = np.where(has, num / safe, 0.0)
+    pressure = pressure.copy()
+    pressure[nf:] = p_wall
+    density = density.copy()
+    density[nf:] = density_from_pressure(p_wall, cfg.rho0, cfg.sound_speed)
+    mirrored = []
+    for d in range(cfg.dim):
+        u_tilde = np.bincount(w_idx, velocity[d][f] * wgt, nw) / safe
+        v_w = velocity[d][nf:]
+        u = velocity[d].copy()
+        u[nf:] = np.where(has, 2.0 * v_w - u_tilde, v_w)
+        mirrored.append(u)
+    return WallState(pressure, density, mirrored)
+
+
+WALL_MODEL_PASSES = {
+    "continuity": continuity_wall_pass,
+    "fixed-hydrostatic": fixed_hydrostatic_wall_pass,
+    "adami": adami_wall_pass,
+}
+
+
+def clamp_non_negative(p_wall: np.ndarray) -> np.ndarray:
+    """Wall pressure clamped at 0: a dummy wall whose pressure fell below 0 (fluid receding
+    from it) would pull fluid onto the wall and hold it there; clamped, walls only push."""
+    return np.maximum(p_wall, 0.0)
+
+
+# ----------------------------------------------------------------------------- the gate
+def gate_lift(cfg, t: float) -> tuple[float, float, float]:
+    """The gate's prescribed lift: height z_b(t) of its bottom edge above the bed [m], its
+    speed [m/s] and acceleration [m/s^2].
+
+    ``constant-speed``: z = V t; ``constant-acceleration``: z = a t^2 / 2 (from rest);
+    ``polynomial``: z = sum_k c_k t^k, k = 1, 2, ... (``gate_coefficients`` = c_1, c_2, ...).
+    """
+    if cfg.gate == "constant-speed":
+        return cfg.gate_speed * t, cfg.gate_speed, 0.0
+    if cfg.gate == "constant-acceleration":
+        a = cfg.gate_acceleration
+        return 0.5 * a * t * t, a * t, a
+    if cfg.gate == "polynomial":
+        z = v = a = 0.0
+        for k, c in enumerate(cfg.gate_coefficients, start=1):
+            z += c * t**k
+            v += k * c * t ** (k - 1)
+            a += k * (k - 1) * c * t ** (k - 2) if k >= 2 else 0.0
+        return z, v, a
+    return 0.0, 0.0, 0.0
+
+
+def gate_positions(cfg, geom: TankGeometry) -> np.ndarray:
+    """The gate's wall particles at t = 0: ``wall_layers`` cell columns downstream of
+    x = d1, from the bed (z = 0) to the top of the tank walls (across the whole width in 3D)."""
+    from .geometry import lattice
+
+    t = cfg.wall_layers * cfg.dx
+    lo = [cfg.column_width] + ([0.0] if cfg.dim == 3 else []) + [0.0]
+    hi = [cfg.column_width + t] + ([cfg.tank_width] if cfg.dim == 3 else []) + [geom.wall_height]
+    return lattice(lo, hi, cfg.dx)
+
+
+def gate_is_clear(cfg, z_bottom: float, position, n_fluid: int, support: float) -> bool:
+    """True once the gate's bottom edge is a kernel support above every fluid particle."""
+    top = float(position[-1][:n_fluid].max(initial=0.0))
+    return z_bottom > top + support * cfg.h
+
+
+def reflect_gate(position, velocity, n_fluid: int, x0: float, x1: float, z_bottom: float,
+                 lift_speed: float) -> int:
+    """Send fluid particles that entered the gate slab x0 < x < x1, z > z_bottom back out
+    through the face they penetrated least: the upstream or downstream face (normal velocity
+    reversed) or the gate's bottom edge (mirrored in the moving plane: w -> 2 V - w)."""
+    x = position[0][:n_fluid]
+    z = position[-1][:n_fluid]
+    inside = np.flatnonzero((x > x0) & (x < x1) & (z > z_bottom))
+    if inside.size == 0:
+        return 0
+    depths = np.stack([x[inside] - x0, x1 - x[inside], z[inside] - z_bottom])
+    face = np.argmin(depths, axis=0)
+    for f, plane in ((0, x0), (1, x1)):
+        sel = inside[face == f]
+        position[0][sel] = 2.0 * plane - position[0][sel]
+        velocity[0][sel] = -velocity[0][sel]
+    sel = inside[face == 2]
+    position[-1][sel] = 2.0 * z_bottom - position[-1][sel]
+    velocity[-1][sel] = 2.0 * lift_speed - velocity[-1][sel]
+    return int(inside.size)
 
 
 def reflect_tank(position, velocity, n_fluid: int, geom: TankGeometry) -> int:
@@ -42,18 +223,20 @@ def reflect_obstacles(position, velocity, n_fluid: int, geom: TankGeometry) -> i
         inside = np.nonzero(box.contains(pos))[0]
         if inside.size == 0:
             continue
-        # penetration depth through each of the lateral faces (the column is taller than the water)
+        # penetration depth through each lateral face and through the top (the paper's
+        # column is only as tall as the water, so splash can land on it)
         depths = []
         for d in range(geom.dim - 1):
             depths.append(pos[d, inside] - box.lo[d])  # through the low face
             depths.append(box.hi[d] - pos[d, inside])  # through the high face
+        depths.append(box.hi[-1] - pos[-1, inside])  # through the top
         depths = np.stack(depths)
         face = np.argmin(depths, axis=0)
         for f in range(depths.shape[0]):
             sel = inside[face == f]
             if sel.size == 0:
                 continue
-            d, high = divmod(f, 2)
+            d, high = divmod(f, 2) if f < depths.shape[0] - 1 else (geom.dim - 1, 1)
             plane = box.hi[d] if high else box.lo[d]
             position[d][sel] = 2.0 * plane - position[d][sel]
             velocity[d][sel] = -velocity[d][sel]

@@ -1,0 +1,257 @@
+"""Model registries: every switchable term of the scheme is a named entry.
+
+A configuration field that selects a model (``density_diffusion``, ``artificial_viscosity``,
+``turbulence``, ``k_closure``, ``wall_model``, ``wall_pressure``, ``gate``, ``timestep``,
+``kernel``) names an entry of one registry below. A switched-off term is its ``none``
+entry: the right-hand side (:mod:`sphval.solver.rhs`) calls the selected entry's function
+and never tests a flag. The registries are the single source for
+
+* :func:`sphval.solver.config.validate` (the allowed names),
+* :func:`canonical_parameters` (a parameter of an inactive model, e.g. ``cs`` with
+  ``turbulence = "none"``, is set to the field's default in the resolved configuration,
+  so that it cannot split the cache),
+* ``sphval list`` and the generated table ``docs/models.md`` (:func:`models_markdown`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .equations import (
+    PairWeights,
+    artificial_viscosity_pair,
+    density_diffusion_pair,
+    scatter_symmetric,
+)
+from .kernels import KERNELS, make_kernel
+from .turbulence import (
+    dalrymple_rogers_k,
+    eddy_viscosity,
+    mixing_length_k,
+    reynolds_stress,
+    reynolds_stress_pair,
+    strain_rate,
+    strain_rate_norm_squared,
+)
+from .walls import (
+    WALL_MODEL_PASSES,
+    clamp_non_negative,
+)
+
+
+@dataclass(frozen=True)
+class Model:
+    """One entry of a registry.
+
+    ``params``: the configuration fields used by this model only (canonicalised to their
+    defaults when the model is not selected); ``paper``: what the paper says about it
+    ("specified", "open" or "not in the paper"); ``apply``: the model's function (its
+    signature is the registry's, see each registry's comment)."""
+
+    name: str
+    description: str
+    params: tuple = ()
+    paper: str = "not in the paper"
+    apply: Callable | None = None
+
+
+def _registry(*models: Model) -> dict[str, Model]:
+    return {m.name: m for m in models}
+
+
+# --- density diffusion: apply(pg, masses, q, rho, mass, n, n_fluid, cfg) -> d rho/dt -----------
+def _continuity_only(pg, masses, q, rho, mass, n, n_fluid, cfg):
+    """Continuity, eq. (10), alone: sum_b m_b U_ab . grad_a W_ab."""
+    return scatter_symmetric(pg, masses, q, n)
+
+
+def _continuity_delta_sph(pg, masses, q, rho, mass, n, n_fluid, cfg):
+    """Continuity, eq. (10), plus the delta-SPH diffusion (Molteni & Colagrossi 2009)."""
+    psi = density_diffusion_pair(pg, rho, pg.j < n_fluid, cfg.delta, cfg.sound_speed, cfg.h)
+    volumes = PairWeights.of(pg, mass / rho)
+    # one scatter for both: continuity is symmetric in (a, b), diffusion antisymmetric
+    return (np.bincount(pg.i, masses.at_i * q + volumes.at_i * psi, n)
+            + np.bincount(pg.j, masses.at_j * q - volumes.at_j * psi, n))
+
+
+DENSITY_DIFFUSION = _registry(
+    Model("none", "continuity eq. (10) only (the paper as written)", paper="specified",
+          apply=_continuity_only),
+    Model("delta-sph", "delta-SPH density diffusion, Molteni & Colagrossi 2009, fluid-fluid "
+          "pairs (remedy for the pressure checkerboard; default)", params=("delta",),
+          apply=_continuity_delta_sph),
+)
+
+
+# --- artificial viscosity: apply(pg, radial, uij, density, cfg) -> radial pair factor ------------
+def _no_artificial_viscosity(pg, radial, uij, density, cfg):
+    return radial
+
+
+def _monaghan(pg, radial, uij, density, cfg):
+    """Monaghan's artificial viscosity added to the pressure term's factor of r_ab."""
+    return radial + artificial_viscosity_pair(pg, uij, density, cfg.av_alpha, cfg.sound_speed,
+                                              cfg.h)
+
+
+ARTIFICIAL_VISCOSITY = _registry(
+    Model("none", "no artificial viscosity (the paper; default)", paper="specified",
+          apply=_no_artificial_viscosity),
+    Model("monaghan", "Monaghan artificial viscosity Pi_ab with coefficient av_alpha "
+          "(approaching pairs only)", params=("av_alpha",), apply=_monaghan),
+)
+
+
+# --- k closure: apply(S2, cfg) -> k ----------------------------------------------------------------
+K_CLOSURES = _registry(
+    Model("mixing-length", "k = C_I (Cs h)^2 2S:S: the filter width is the mixing length "
+          "l = Cs h of eq. (6) (default)", paper="open",
+          apply=lambda S2, cfg: mixing_length_k(S2, cfg.cs, cfg.ci, cfg.h)),
+    Model("dalrymple-rogers", "k = C_I dx^2 2S:S: the filter width is the particle spacing "
+          "(Dalrymple & Rogers 2006, DualSPHysics)", paper="open",
+          apply=lambda S2, cfg: dalrymple_rogers_k(S2, cfg.ci, cfg.dx)),
+)
+
+
+# --- turbulence: apply(pg, uij, pair_acc, density, mass, n, n_fluid, cfg) -> (pair_acc, nu_t_max) -
+def _laminar(pg, uij, pair_acc, density, mass, n, n_fluid, cfg):
+    return pair_acc, 0.0
+
+
+def _smagorinsky(pg, uij, pair_acc, density, mass, n, n_fluid, cfg):
+    """Reynolds stress, eq. (13), from the closure (5)-(6) and the selected k closure."""
+    dim = cfg.dim
+    S = strain_rate(pg, uij, PairWeights.of(pg, mass / density), n, dim)
+    S2 = strain_rate_norm_squared(S, dim)
+    S2[n_fluid:] = 0.0  # R is carried by fluid particles only
+    nu_t = eddy_viscosity(S2, cfg.cs, cfg.h)
+    k = K_CLOSURES[cfg.k_closure].apply(S2, cfg)
+    R = reynolds_stress(S, nu_t, k, dim)
+    R_over_rho = {key: val / density for key, val in R.items()}
+    turb = reynolds_stress_pair(pg, R_over_rho, dim)
+    pair_acc = [pair_acc[d] + turb[d] for d in range(dim)]
+    return pair_acc, float(nu_t[:n_fluid].max(initial=0.0))
+
+
+TURBULENCE = _registry(
+    Model("none", "laminar: eq. (14) without the Reynolds-stress term (13)", paper="specified",
+          apply=_laminar),
+    Model("smagorinsky", "mixing-length eddy viscosity, eqs. (5)-(6), l = Cs h, k from "
+          "k_closure (the paper; default)", params=("cs", "ci", "k_closure"), paper="specified",
+          apply=_smagorinsky),
+)
+
+
+# --- wall model: a pass over the fluid-wall pairs BEFORE the pair forces (see walls.py) ----------
+WALL_MODELS = _registry(
+    Model("continuity", "dummy density evolved by continuity eq. (10), pressure from EOS (15) "
+          "(a 'dynamic' wall; default)", paper="open", apply=WALL_MODEL_PASSES["continuity"]),
+    Model("fixed-hydrostatic", "dummy pressure from the initial hydrostatic field "
+          "rho0 g (eta - z), never evolved", paper="open",
+          apply=WALL_MODEL_PASSES["fixed-hydrostatic"]),
+    Model("adami", "Adami, Hu & Adams 2012: dummy pressure extrapolated from the fluid "
+          "(Shepard sum with the gravity term), density from EOS (15) inverted, velocity "
+          "mirrored for no-slip in the viscous and strain-rate terms", paper="open",
+          apply=WALL_MODEL_PASSES["adami"]),
+)
+
+
+# --- wall pressure clamp: apply(pressure_of_walls) -> pressure_of_walls --------------------------
+WALL_PRESSURE = _registry(
+    Model("eos", "no clamp: the wall model's pressure as it is (can be negative and pull)",
+          paper="open", apply=lambda p: p),
+    Model("non-negative", "wall pressure clamped at 0: walls push, never pull (default)",
+          apply=clamp_non_negative),
+)
+
+
+# --- gate: the lift motion z_bottom(t) of an optional gate (see walls.gate_lift) -----------------
+GATES = _registry(
+    Model("none", "no gate: the column is released at t = 0 (the paper's idealisation; default)",
+          paper="specified"),
+    Model("constant-speed", "gate lifted at gate_speed from t = 0: z = V t",
+          params=("gate_speed",)),
+    Model("constant-acceleration", "gate lifted with gate_acceleration from rest: z = a t^2 / 2",
+          params=("gate_acceleration",)),
+    Model("polynomial", "gate lift z = sum_k c_k t^k (k = 1, 2, ...; gate_coefficients c_1, c_2, ...)",
+          params=("gate_coefficients",)),
+)
+
+
+# --- time step -----------------------------------------------------------------------------------
+TIMESTEPS = _registry(
+    Model("adaptive", "CFL, force and viscous limits (default)",
+          params=("cfl", "force_cfl", "viscous_cfl")),
+    Model("fixed", "fixed dt (the paper: 5e-6 s in 2D at dx = 1 mm, 2e-5 s in 3D at 0.01 m)",
+          params=("dt",), paper="specified"),
+)
+
+
+def _kernel_registry() -> dict[str, Model]:
+    params = {"gaussian": ("gaussian_cutoff",)}
+    return {name: Model(name, make_kernel(name, 2).description, params.get(name, ()),
+                        "specified" if name in ("double-cosine", "gaussian") else "not in the paper")
+            for name in KERNELS}
+
+
+KERNEL_MODELS = _kernel_registry()
+
+
+# selector field -> (title, registry); the order is the order of `sphval list` and docs/models.md
+REGISTRIES: dict[str, tuple[str, dict[str, Model]]] = {
+    "kernel": ("kernels", KERNEL_MODELS),
+    "density_diffusion": ("density diffusion", DENSITY_DIFFUSION),
+    "artificial_viscosity": ("artificial viscosity", ARTIFICIAL_VISCOSITY),
+    "turbulence": ("turbulence models", TURBULENCE),
+    "k_closure": ("k closures (turbulence = smagorinsky)", K_CLOSURES),
+    "wall_model": ("wall models (dummy-particle pressure)", WALL_MODELS),
+    "wall_pressure": ("wall pressure clamp", WALL_PRESSURE),
+    "gate": ("gate (release of the column)", GATES),
+    "timestep": ("time step", TIMESTEPS),
+}
+# a selector that is itself a parameter of another model: active only when that model is
+PARENT = {"k_closure": ("turbulence", "smagorinsky")}
+
+
+def inactive_parameters(values: dict) -> list[str]:
+    """The parameter fields of the models not selected in ``values`` (field -> value)."""
+    out = []
+    for selector, (_, registry) in REGISTRIES.items():
+        parent = PARENT.get(selector)
+        active = parent is None or values[parent[0]] == parent[1]
+        used = registry[values[selector]].params if active else ()
+        for model in registry.values():
+            out += [p for p in model.params if p not in used and p not in out]
+    return out
+
+
+def canonical_parameters(values: dict, defaults: dict) -> dict:
+    """``values`` with every inactive model's parameters set to the field default."""
+    out = dict(values)
+    for p in inactive_parameters(values):
+        out[p] = defaults[p]
+    return out
+
+
+def models_markdown(field_docs: dict[str, str] | None = None) -> str:
+    """The table of every registry, as in ``docs/models.md`` (generated, tested to match)."""
+    lines = ["# Models (generated from `sphval/solver/models.py`; do not edit by hand)", "",
+             "Every switchable term is a registry entry; `none` is a model, not a flag. A "
+             "parameter of a model that is not selected is set to its default in the resolved "
+             "configuration (canonicalised), so it never splits the cache. Regenerate with "
+             "`python -m sphval.solver.models > docs/models.md`.", ""]
+    for selector, (title, registry) in REGISTRIES.items():
+        lines += [f"## {title} (`{selector}`)", "",
+                  "| name | parameters | the paper | description |", "|---|---|---|---|"]
+        for m in registry.values():
+            params = ", ".join(f"`{p}`" for p in m.params) or "-"
+            lines.append(f"| `{m.name}` | {params} | {m.paper} | {m.description} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(models_markdown(), end="")
