@@ -30,7 +30,7 @@ def cmd_run(args) -> int:
     for key, value in (("dx", args.dx), ("kernel", args.kernel), ("cs", args.cs), ("t_end", args.t_end)):
         if value is not None:
             overrides[key] = value
-    cfg = resolve(args.case, overrides)
+    cfg = resolve(args.case, overrides, scheme=args.scheme)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
@@ -53,22 +53,23 @@ def cmd_run(args) -> int:
 
 def cmd_list(args) -> int:
     from .solver.cases import CASES
+    from .solver.config import PAPER_AS_WRITTEN, SCHEMES
     from .solver.fronts import FRONT_ESTIMATORS
-    from .solver.kernels import KERNELS, make_kernel
-    from .solver.turbulence import TURBULENCE_MODELS
+    from .solver.models import REGISTRIES
 
     print("cases:")
     for c in CASES.values():
         print(f"  {c.name:22s} {c.description}")
-    print("kernels:")
-    for name in KERNELS:
-        print(f"  {name:22s} {make_kernel(name, 2).description}")
-    print("turbulence models:")
-    for m in TURBULENCE_MODELS.values():
-        print(f"  {m.name:22s} {m.description}")
-    print("density diffusion:")
-    print(f"  {'none':22s} the paper as written")
-    print(f"  {'delta-sph':22s} Molteni-Colagrossi delta-SPH (remedy for the pressure noise; default)")
+    print("schemes (sphval run --scheme NAME; scheme = NAME in an experiment):")
+    for name, preset in SCHEMES.items():
+        what = ", ".join(f"{k}={v}" for k, v in preset.items()) or "the field defaults"
+        extra = " (dt: the paper's, scaled with dx)" if preset is PAPER_AS_WRITTEN else ""
+        print(f"  {name:22s} {what}{extra}")
+    for selector, (title, registry) in REGISTRIES.items():
+        print(f"{title} ({selector}):")
+        for m in registry.values():
+            params = f" [{', '.join(m.params)}]" if m.params else ""
+            print(f"  {m.name:22s} {m.description}{params}")
     print("front estimators:")
     for name, (_, doc) in FRONT_ESTIMATORS.items():
         print(f"  {name:22s} {doc}")
@@ -123,6 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--kernel", help="smoothing kernel")
     r.add_argument("--cs", type=float, help="Smagorinsky coefficient Cs, in [0, 1]")
     r.add_argument("--t-end", type=float, dest="t_end", help="end time [s], > 0")
+    r.add_argument("--scheme", help="named scheme: 'default' or 'paper' (the paper's scheme, "
+                   "with its fixed dt scaled with dx); --set values override it")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="any configuration field (repeatable)")
     r.add_argument("--out", required=True, help="output directory")

@@ -12,6 +12,8 @@ Format (every key optional except that the file must produce at least one run)::
     base = { cs = 0.12 }             # the group's own overrides (on top of [base])
     product = { dx = [0.01, 0.005] } # cartesian product of the axes
     zip = { kernel = ["a", "b"], h_over_dx = [1.3, 1.5] }  # zipped, crossed with product
+    # `scheme` ("default", "paper"; sphval.solver.config.SCHEMES) may appear wherever a
+    # field may: a named set of settings applied before the run's other values
     [check]                          # thresholds read by `sphval check` (free-form table)
 
 Without ``[[groups]]`` the file may have top-level ``product`` / ``zip`` tables (one
@@ -29,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..solver.config import FIELDS, ConfigError, SimConfig, resolve
+from ..solver.config import FIELDS, SCHEMES, ConfigError, SimConfig, resolve
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -90,9 +92,13 @@ def _check_table(where: str, value: Any) -> dict:
     return value
 
 
+# keys an experiment may set besides the configuration fields
+SCHEME_KEY = "scheme"
+
+
 def _check_fields(where: str, table: dict) -> None:
     for key in table:
-        if key not in FIELDS:
+        if key not in FIELDS and key != SCHEME_KEY:
             raise ConfigError(f"{where}: unknown configuration key {key!r}; run `sphval list` "
                               "for the allowed keys")
 
@@ -102,7 +108,7 @@ def _axes(where: str, group: dict) -> tuple[dict, dict]:
     zipped = _check_table(f"{where}.zip", group.get("zip", {}))
     for kind, axes in (("product", product), ("zip", zipped)):
         for key, values in axes.items():
-            if key not in FIELDS:
+            if key not in FIELDS and key != SCHEME_KEY:
                 raise ConfigError(f"{where}.{kind}: axis over unknown configuration key {key!r}; "
                                   "run `sphval list` for the allowed keys")
             if not isinstance(values, list):
@@ -197,7 +203,7 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
         values = dict(values)
         case = values.pop("case", FIELDS["case"].default)
         try:
-            cfg = resolve(str(case), values)
+            cfg = resolve(str(case), values)  # resolve applies values["scheme"], if any
         except ConfigError as exc:
             shown = " ".join(f"{k}={_fmt_value(values.get(k, case if k == 'case' else None))}"
                              for k in axis_keys)
@@ -208,6 +214,18 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
 
     # parameters in the label: the axes of the run's group plus every field that differs
     # between runs of the experiment (e.g. a group's own base override)
+    # a scheme stands for its settings (and dt): those are the run's parameters
+    scheme_keys = [k for preset in SCHEMES.values() for k in preset] + ["dt"]
+
+    def fields_of(keys):
+        out = []
+        for k in keys:
+            for f in (scheme_keys if k == SCHEME_KEY else [k]):
+                if f not in out:
+                    out.append(f)
+        return out
+
+    resolved = [(glabel, cfg, fields_of(axis_keys)) for glabel, cfg, axis_keys in resolved]
     dicts = [cfg.to_dict() for _, cfg, _ in resolved]
     candidates: list[str] = []
     for _, _, axis_keys in resolved:
@@ -215,7 +233,7 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
             if k not in candidates:
                 candidates.append(k)
     for glabel, values, axis_keys, _ in raw:
-        for k in values:
+        for k in fields_of(values):
             if k not in candidates:
                 candidates.append(k)
     varying = [k for k in candidates
@@ -224,7 +242,8 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     runs: list[RunSpec] = []
     seen: set[str] = set()
     for (glabel, cfg, axis_keys), d in zip(resolved, dicts):
-        keys = [k for k in candidates if k != "case" and (k in axis_keys or k in varying)]
+        keys = [k for k in candidates if k != "case" and (k in axis_keys or k in varying)
+                and (k not in scheme_keys or k in varying)]
         params = {k: d[k] for k in keys}
         if "case" in axis_keys:
             params = {"case": cfg.case, **params}

@@ -48,7 +48,8 @@ class Model:
 
     ``params``: the configuration fields used by this model only (canonicalised to their
     defaults when the model is not selected); ``paper``: what the paper says about it
-    ("specified", "open" or "not in the paper"); ``apply``: the model's function (its
+    ("the paper's": the paper uses it; "open": the paper does not say, a
+    choice; "not in the paper": a remedy or alternative); ``apply``: the model's function (its
     signature is the registry's, see each registry's comment)."""
 
     name: str
@@ -78,7 +79,7 @@ def _continuity_delta_sph(pg, masses, q, rho, mass, n, n_fluid, cfg):
 
 
 DENSITY_DIFFUSION = _registry(
-    Model("none", "continuity eq. (10) only (the paper as written)", paper="specified",
+    Model("none", "continuity eq. (10) only (the paper as written)", paper="the paper's",
           apply=_continuity_only),
     Model("delta-sph", "delta-SPH density diffusion, Molteni & Colagrossi 2009, fluid-fluid "
           "pairs (remedy for the pressure checkerboard; default)", params=("delta",),
@@ -98,7 +99,7 @@ def _monaghan(pg, radial, uij, density, cfg):
 
 
 ARTIFICIAL_VISCOSITY = _registry(
-    Model("none", "no artificial viscosity (the paper; default)", paper="specified",
+    Model("none", "no artificial viscosity (the paper; default)", paper="the paper's",
           apply=_no_artificial_viscosity),
     Model("monaghan", "Monaghan artificial viscosity Pi_ab with coefficient av_alpha "
           "(approaching pairs only)", params=("av_alpha",), apply=_monaghan),
@@ -137,10 +138,10 @@ def _smagorinsky(pg, uij, pair_acc, density, mass, n, n_fluid, cfg):
 
 
 TURBULENCE = _registry(
-    Model("none", "laminar: eq. (14) without the Reynolds-stress term (13)", paper="specified",
+    Model("none", "laminar: eq. (14) without the Reynolds-stress term (13)", paper="not in the paper",
           apply=_laminar),
     Model("smagorinsky", "mixing-length eddy viscosity, eqs. (5)-(6), l = Cs h, k from "
-          "k_closure (the paper; default)", params=("cs", "ci", "k_closure"), paper="specified",
+          "k_closure (the paper; default)", params=("cs", "ci", "k_closure"), paper="the paper's",
           apply=_smagorinsky),
 )
 
@@ -171,7 +172,7 @@ WALL_PRESSURE = _registry(
 # --- gate: the lift motion z_bottom(t) of an optional gate (see walls.gate_lift) -----------------
 GATES = _registry(
     Model("none", "no gate: the column is released at t = 0 (the paper's idealisation; default)",
-          paper="specified"),
+          paper="the paper's"),
     Model("constant-speed", "gate lifted at gate_speed from t = 0: z = V t",
           params=("gate_speed",)),
     Model("constant-acceleration", "gate lifted with gate_acceleration from rest: z = a t^2 / 2",
@@ -186,14 +187,14 @@ TIMESTEPS = _registry(
     Model("adaptive", "CFL, force and viscous limits (default)",
           params=("cfl", "force_cfl", "viscous_cfl")),
     Model("fixed", "fixed dt (the paper: 5e-6 s in 2D at dx = 1 mm, 2e-5 s in 3D at 0.01 m)",
-          params=("dt",), paper="specified"),
+          params=("dt",), paper="the paper's"),
 )
 
 
 def _kernel_registry() -> dict[str, Model]:
     params = {"gaussian": ("gaussian_cutoff",)}
     return {name: Model(name, make_kernel(name, 2).description, params.get(name, ()),
-                        "specified" if name in ("double-cosine", "gaussian") else "not in the paper")
+                        "the paper's" if name in ("double-cosine", "gaussian") else "not in the paper")
             for name in KERNELS}
 
 
@@ -245,7 +246,7 @@ def models_markdown(field_docs: dict[str, str] | None = None) -> str:
              "`python -m sphval.solver.models > docs/models.md`.", ""]
     for selector, (title, registry) in REGISTRIES.items():
         lines += [f"## {title} (`{selector}`)", "",
-                  "| name | parameters | the paper | description |", "|---|---|---|---|"]
+                  "| name | parameters | in the paper | description |", "|---|---|---|---|"]
         for m in registry.values():
             params = ", ".join(f"`{p}`" for p in m.params) or "-"
             lines.append(f"| `{m.name}` | {params} | {m.paper} | {m.description} |")

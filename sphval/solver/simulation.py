@@ -101,8 +101,12 @@ def wall_context(cfg: SimConfig, init, n: int | None = None) -> WallContext:
                        tuple([0.0] * (cfg.dim - 1) + [-cfg.gravity]))
 
 
-def choose_dt(cfg: SimConfig, state: State, rates, n_fluid: int) -> tuple[float, str]:
-    """The adaptive (or fixed) time step and the name of the limit that set it."""
+def choose_dt(cfg: SimConfig, state: State, rates, n_fluid: int,
+              wall_speed: float = 0.0) -> tuple[float, str]:
+    """The adaptive (or fixed) time step and the name of the limit that set it.
+
+    ``wall_speed``: the speed of a moving wall (the gate), which counts like a fluid speed
+    in the acoustic limit."""
     if cfg.timestep == "fixed":
         return cfg.dt, "fixed"
     h = cfg.h
@@ -112,7 +116,7 @@ def choose_dt(cfg: SimConfig, state: State, rates, n_fluid: int) -> tuple[float,
     for d in range(1, cfg.dim):
         speed2 = speed2 + vel[d][:n_fluid] ** 2
         acc2 = acc2 + rates.acceleration[d][:n_fluid] ** 2
-    vmax = math.sqrt(float(speed2.max(initial=0.0)))
+    vmax = max(math.sqrt(float(speed2.max(initial=0.0))), wall_speed)
     amax = math.sqrt(float(acc2.max(initial=0.0)))
     limits = {"acoustic": cfg.cfl * h / (cfg.sound_speed + vmax)}
     if amax > 0:
@@ -213,7 +217,8 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     while state.t < cfg.t_end - eps_t:
         if max_steps is not None and state.step >= max_steps:
             break
-        dt, dt_limit = choose_dt(cfg, state, rates, nf)
+        dt, dt_limit = choose_dt(cfg, state, rates, nf,
+                                 abs(gate_lift(cfg, state.t)[1]) if gate.size else 0.0)
         if state.t + dt > cfg.t_end:
             dt, dt_limit = cfg.t_end - state.t, "output"
         counts[dt_limit] = counts.get(dt_limit, 0) + 1
