@@ -7,7 +7,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..solver.config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
+from ..solver.config import FIELDS, PAPER_AS_WRITTEN, PAPER_SPECIFIES, SCHEME_REASONS, scheme_of
 from ..validation.reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
 from ..io.runner import environment
 from . import figures as F
@@ -78,16 +78,17 @@ def _runs_section(completed, failed, unfinished, axes, results_dir) -> str:
 def _scheme_section(completed: list[Run], axes) -> str:
     """Which scheme each run uses, why the default departs from the paper, and the runs of
     this sweep that measure the difference."""
-    ts = Table(["setting", "paper as written", "default", "why the default differs"],
-               left=(0, 1, 2, 3))
+    ts = Table(["setting", "the paper", "paper as written", "default", "why"],
+               left=(0, 1, 2, 3, 4))
     defaults = {name: FIELDS[name].default for name in PAPER_AS_WRITTEN}
     for name, paper in PAPER_AS_WRITTEN.items():
-        ts.row([f"<code>{esc(name)}</code>", esc(fmt_value(paper)), esc(fmt_value(defaults[name])),
-                esc(SCHEME_REASONS[name])])
-    intro = ("<p>The paper's scheme as written stays available and is named <i>paper as "
-             "written</i> below; the default departs from it in these settings, recorded in "
-             "every run's config.json. Everything else (Cs = 0.12, the Yoshizawa k, μ, c, three "
-             "dummy wall layers, the leapfrog) is the paper's.</p>")
+        ts.row([f"<code>{esc(name)}</code>", esc(PAPER_SPECIFIES[name]), esc(fmt_value(paper)),
+                esc(fmt_value(defaults[name])), esc(SCHEME_REASONS[name])])
+    intro = ("<p>The paper's scheme (<code>--scheme paper</code>) is named <i>paper as "
+             "written</i> below; <i>the paper</i> says whether the paper specifies a setting "
+             "or leaves it open (then the value is our choice). Every run records these "
+             "settings in its config.json. Everything else (Cs = 0.12, μ, c, three dummy wall "
+             "layers, the leapfrog) is the paper's.</p>")
     t = Table(["run", "key", "case", "dx [m]", "scheme", "RMS ΔZ", "shift T", "RMS ΔZ shifted",
                "RMS ΔH", "max |ρ/ρ₀−1|", "p-noise max", "at rest: max speed / 2 % √(gH)"],
               left=(0, 1, 2, 4))

@@ -34,8 +34,7 @@ _RUNS = [
     ("rest-default", "hydrostatic-tank", {"dx": 0.02, "t_end": 0.05},
      {"case": "hydrostatic-tank", "kernel": "wendland-c2"}),
     ("rest-paper", "hydrostatic-tank",
-     {"dx": 0.02, "t_end": 0.05, "kernel": "double-cosine", "h_over_dx": 1.3,
-      "density_diffusion": "none", "wall_pressure": "eos"},
+     {"dx": 0.02, "t_end": 0.05, "scheme": "paper"},
      {"case": "hydrostatic-tank", "kernel": "double-cosine"}),
 ]
 FAILED_KEY = "db1-dx020-cs9-failed"
@@ -363,8 +362,10 @@ def _section(text, ident):
 def test_scheme_section_names_each_runs_scheme_and_why(report):
     _, text, _ = report
     sec = _section(text, "scheme")
-    for setting in ("kernel", "h_over_dx", "density_diffusion", "wall_pressure"):
+    for setting in ("kernel", "h_over_dx", "density_diffusion", "wall_pressure", "wall_model",
+                    "timestep", "k_closure"):
         assert f"<code>{setting}</code>" in sec
+    assert ">open<" in sec and ">specified<" in sec  # what the paper gives and what it leaves open
     rows = {key: row for key in ("rest-default", "rest-paper", "db1-dx010-wc2")
             for row in sec.split("<tr") if key in row}
     assert ">paper as written<" in rows["rest-paper"]

@@ -61,7 +61,8 @@ def test_wall_wall_pairs_are_dropped_and_rebuild_rule():
 
 def patch_config(dim, **kw):
     base = dict(dim=dim, gravity=0.0, dx=0.01, column_width=0.2, column_height=0.2, tank_width=0.2,
-                tank_length=0.4, cs=0.12, density_diffusion="delta-sph", artificial_viscosity=0.05)
+                tank_length=0.4, cs=0.12, density_diffusion="delta-sph", artificial_viscosity="monaghan",
+                av_alpha=0.05)
     base.update(kw)
     case = "dry-bed-1" if dim == 2 else "hydrostatic-tank-3d"
     return resolve(case, base)
