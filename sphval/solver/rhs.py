@@ -30,7 +30,7 @@ from .equations import (
     scatter_antisymmetric,
 )
 from .models import ARTIFICIAL_VISCOSITY, DENSITY_DIFFUSION, TURBULENCE, WALL_MODELS, WALL_PRESSURE
-from .walls import WallContext
+from .walls import WallContext, WallState
 
 
 @dataclass
@@ -56,6 +56,17 @@ def density_rate(cfg: SimConfig, rates: Rates, velocity, mass, n_fluid: int) -> 
                                                           n_fluid, cfg)
 
 
+def wall_pass(cfg: SimConfig, walls: WallContext | None, kernel, pg: PairGeometry, velocity,
+              density, n_fluid: int) -> WallState:
+    """The pass before the pair forces: EOS (15) for every particle, then the wall model's
+    wall rows (pressure, density, velocity) and the wall-pressure clamp. Its arrays are all
+    the pair terms need of the walls."""
+    pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
+    wall = WALL_MODELS[cfg.wall_model].apply(cfg, walls, kernel, pg, velocity, density, pressure)
+    wall.pressure[n_fluid:] = WALL_PRESSURE[cfg.wall_pressure].apply(wall.pressure[n_fluid:])
+    return wall
+
+
 def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, mass,
                   n_fluid: int, walls: WallContext | None = None) -> Rates:
     """Evaluate the momentum equation (14) with EOS (15) for all particles.
@@ -66,11 +77,8 @@ def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, ma
     n = position.shape[1]
     h = cfg.h
     pg = pair_geometry(pairs.i, pairs.j, position, kernel, h)
-    pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
-    # the wall pass, before any pair force: wall pressure, density and velocity
-    wall = WALL_MODELS[cfg.wall_model].apply(cfg, walls, kernel, pg, velocity, density, pressure)
+    wall = wall_pass(cfg, walls, kernel, pg, velocity, density, n_fluid)
     pressure, density = wall.pressure, wall.density
-    pressure[n_fluid:] = WALL_PRESSURE[cfg.wall_pressure].apply(pressure[n_fluid:])
     uij = [wall.velocity[d][pg.i] - wall.velocity[d][pg.j] for d in range(dim)]
     masses = PairWeights.of(pg, mass)
 
