@@ -1,6 +1,6 @@
 """Command line: ``python -m sphval COMMAND`` (or the ``sphval`` console script).
 
-Commands: run, list, compare, bench, sweep, report, check. Bad input gives a one-line
+Commands: run, list, compare, bench, sweep, analyse, report, check. Bad input gives a one-line
 error naming the value and the allowed range, exit status 2, and writes nothing.
 """
 
@@ -13,11 +13,18 @@ import sys
 import threading
 from pathlib import Path
 
+from .harness import cli as harness_cli
+from .harness.bench import DEFAULT_CASES, bench_case
+from .harness.cli import UsageError
+from .harness.experiments import available_experiments, load_experiment
+from .io.runner import run_to_directory
+from .solver.cases import CASES
 from .solver.config import ConfigError, field_docs, parse_set, resolve
-
-
-class UsageError(Exception):
-    """Bad command-line input: reported in one line with exit status 2."""
+from .solver.fronts import FRONT_ESTIMATORS
+from .solver.kernels import KERNELS, make_kernel
+from .solver.turbulence import TURBULENCE_MODELS
+from .validation.compare import compare_run, format_table, main_compare
+from .validation.reference import REFERENCES
 
 
 def _fail(message: str) -> int:
@@ -34,8 +41,6 @@ def cmd_run(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
-    from .io.runner import run_to_directory
-
     meta = run_to_directory(cfg, out, progress=None)
     print(f"{cfg.case}: {meta['status']} - {meta['n_fluid']} fluid + {meta['n_wall']} wall particles, "
           f"{meta['n_steps']} steps in {meta['wall_time_s']:.1f} s "
@@ -43,8 +48,6 @@ def cmd_run(args) -> int:
     if meta["status"] != "completed":
         print(f"run failed: {meta['reason']}", file=sys.stderr)
     try:
-        from .validation.compare import compare_run, format_table
-
         print(format_table(compare_run(out)))
     except Exception as exc:  # the run itself is complete; a comparison problem is reported
         print(f"compare: {exc}", file=sys.stderr)
@@ -52,11 +55,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from .solver.cases import CASES
-    from .solver.fronts import FRONT_ESTIMATORS
-    from .solver.kernels import KERNELS, make_kernel
-    from .solver.turbulence import TURBULENCE_MODELS
-
     print("cases:")
     for c in CASES.values():
         print(f"  {c.name:22s} {c.description}")
@@ -72,9 +70,6 @@ def cmd_list(args) -> int:
     print("front estimators:")
     for name, (_, doc) in FRONT_ESTIMATORS.items():
         print(f"  {name:22s} {doc}")
-    from .harness.experiments import available_experiments, load_experiment
-    from .validation.reference import REFERENCES
-
     print("reference data:")
     for name, spec in REFERENCES.items():
         print(f"  {name:26s} {spec.description}")
@@ -90,14 +85,10 @@ def cmd_list(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .validation.compare import main_compare
-
     return main_compare(args.run_dir, args.reference)
 
 
 def cmd_bench(args) -> int:
-    from .harness.bench import DEFAULT_CASES, bench_case
-
     cases = DEFAULT_CASES if not args.dx else [(args.case, dx) for dx in args.dx]
     overrides = parse_set(args.set)
     resolve(args.case if args.dx else DEFAULT_CASES[0][0], overrides)  # validate early
@@ -144,17 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="one JSON object per line")
     b.set_defaults(func=cmd_bench)
 
-    _add_harness_commands(sub)
-    return p
-
-
-def _add_harness_commands(sub) -> None:
-    """sweep / report / check live in the harness modules when they are installed."""
-    try:
-        from .harness import cli as harness_cli
-    except ImportError:
-        return
     harness_cli.add_commands(sub)
+    return p
 
 
 def _interrupt(signum, frame):

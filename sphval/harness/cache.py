@@ -27,13 +27,14 @@ from typing import Any
 import pandas as pd
 
 from .. import __version__
+from ..io import rundir
 from ..io.atomic import write_atomic, write_text_atomic
 from ..solver.config import SimConfig
 
 SOLVER_SCHEMA = 1  # bump when the solver's results change without a version bump
-MARKER = "COMPLETE"
-COMPLETED = "completed"
-FAILED = "failed"
+MARKER = rundir.MARKER
+COMPLETED = rundir.COMPLETED
+FAILED = rundir.FAILED
 PENDING = "pending"
 
 # configuration columns always in the index (swept parameters are added)
@@ -86,19 +87,10 @@ class ResultStore:
 
     def status(self, key: str) -> str:
         """'completed', 'failed' or 'pending' (missing or without the marker)."""
-        marker = self.run_dir(key) / MARKER
-        try:
-            text = marker.read_text(encoding="utf-8").strip()
-        except (FileNotFoundError, NotADirectoryError):
-            return PENDING
-        return FAILED if text == FAILED else COMPLETED
+        return rundir.marker_status(self.run_dir(key)) or PENDING
 
     def run_info(self, key: str) -> dict:
-        path = self.run_dir(key) / "run.json"
-        try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except (FileNotFoundError, json.JSONDecodeError):
-            return {}
+        return rundir.load_json(self.run_dir(key) / rundir.RUN_INFO) or {}
 
     def finished_keys(self) -> list[str]:
         if not self.runs_dir.is_dir():
@@ -143,7 +135,7 @@ class ResultStore:
             target = partial / rel_path
             target.parent.mkdir(parents=True, exist_ok=True)
             target.write_bytes(data)
-        (partial / "run.json").write_text(json.dumps({"key": key, **info}, indent=2,
+        (partial / rundir.RUN_INFO).write_text(json.dumps({"key": key, **info}, indent=2,
                                                      sort_keys=True) + "\n")
         final = self.run_dir(key)
         os.replace(partial, final)
@@ -151,9 +143,13 @@ class ResultStore:
             try:
                 after_move(final)
             except Exception as exc:  # a comparison problem does not lose the run
-                write_text_atomic(final / "compare_error.txt", f"{type(exc).__name__}: {exc}\n")
+                self.record_analysis_error(key, exc)
         write_text_atomic(final / MARKER, status + "\n")
         return final
+
+    def record_analysis_error(self, key: str, exc: BaseException) -> None:
+        """Keep why the analysis stage failed on a stored run (compare_error.txt)."""
+        write_text_atomic(self.run_dir(key) / rundir.COMPARE_ERROR, f"{type(exc).__name__}: {exc}\n")
 
     def add_experiment(self, key: str, experiment: str, label: str | None = None,
                        params: dict | None = None, group: str | None = None) -> None:
@@ -175,7 +171,7 @@ class ResultStore:
             if label is not None:
                 by[experiment] = entry
                 info["by_experiment"] = by
-            write_text_atomic(self.run_dir(key) / "run.json",
+            write_text_atomic(self.run_dir(key) / rundir.RUN_INFO,
                               json.dumps(info, indent=2, sort_keys=True) + "\n")
 
     def write_manifest(self, experiment, statuses: dict | None = None) -> Path:
@@ -207,9 +203,9 @@ class ResultStore:
                     swept.append(k)
         for key, info in infos.items():
             d = self.run_dir(key)
-            cfg = _read_json(d / "config.json")
-            meta = _read_json(d / "meta.json")
-            metrics = _read_json(d / "metrics.json")
+            cfg = rundir.load_json(d / rundir.CONFIG) or {}
+            meta = rundir.load_json(d / rundir.META) or {}
+            metrics = rundir.load_json(d / rundir.METRICS) or {}
             summary = metrics.get("summary") or {}
             row: dict[str, Any] = {
                 "key": key,
@@ -244,14 +240,6 @@ class ResultStore:
             frame = pd.DataFrame(columns=columns)
         return write_atomic(self.index_path,
                             lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
-
-
-def _read_json(path: Path) -> dict:
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (FileNotFoundError, json.JSONDecodeError):
-        return {}
-    return data if isinstance(data, dict) else {}
 
 
 def load_index(results="results", experiment: str | None = None) -> pd.DataFrame:

@@ -16,21 +16,21 @@ The thresholds live in the experiment file's ``[check]`` table.
 
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
+from ..io import rundir
+from ..io.rundir import RunDirError
+from ..validation import convergence, curves
 from .cache import COMPLETED, ResultStore
-from .experiments import Experiment
-from ..validation.nondim import aspect_ratio_n2, front_position, martin_moyce_time
+from .experiments import Experiment, load_experiment
+from .sweep import run_sweep
 
 DEFAULT_CHECK = {
     "max_escaped": 0,
-    "t_max_T": 3.0,
-    "n_grid": 301,
+    "t_max_T": convergence.T_MAX,
+    "n_grid": convergence.N_GRID,
     "max_front_rms_Z_shifted": 0.10,
     "require_decreasing": True,
 }
@@ -38,28 +38,11 @@ DEFAULT_CHECK = {
 
 def front_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """T and Z of the default front estimator (x_front_m) of a run directory."""
-    cfg = json.loads((run_dir / "config.json").read_text())
-    ts = pd.read_csv(run_dir / "timeseries.csv")
-    a, H0, g = float(cfg["column_width"]), float(cfg["column_height"]), float(cfg["gravity"])
-    T = np.asarray(martin_moyce_time(ts["t_s"].to_numpy(float), a, aspect_ratio_n2(H0, a), g))
-    Z = np.asarray(front_position(ts["x_front_m"].to_numpy(float), a))
-    return T, Z
-
-
-def self_convergence(curves: list[tuple[np.ndarray, np.ndarray]], t_max: float = 3.0,
-                     n_grid: int = 301) -> tuple[np.ndarray, list[float]]:
-    """RMS differences of Z(T) between successive curves on a common T grid."""
-    t_hi = min([t_max] + [float(np.nanmax(T)) for T, _ in curves])
-    t_lo = max(float(np.nanmin(T)) for T, _ in curves)
-    if not t_hi > t_lo:
-        raise ValueError("the runs share no T range")
-    grid = np.linspace(t_lo, t_hi, n_grid)
-    Zs = []
-    for T, Z in curves:
-        ok = np.isfinite(T) & np.isfinite(Z)
-        Zs.append(np.interp(grid, T[ok], Z[ok]))
-    diffs = [float(np.sqrt(np.mean((Zs[i] - Zs[i + 1]) ** 2))) for i in range(len(Zs) - 1)]
-    return grid, diffs
+    cfg = rundir.read_config(run_dir)
+    curve = curves.front_curve(curves.column_geometry(cfg), rundir.read_timeseries(run_dir))
+    if curve is None:
+        raise RunDirError(f"{run_dir}: no {rundir.FRONT_COLUMN} column")
+    return curve
 
 
 def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
@@ -76,8 +59,8 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
     for r in runs:
         d = store.run_dir(r.key)
         status = store.status(r.key)
-        meta = _read(d / "meta.json")
-        summary = (_read(d / "metrics.json").get("summary") or {})
+        meta = rundir.load_json(d / rundir.META) or {}
+        summary = (rundir.load_json(d / rundir.METRICS) or {}).get("summary") or {}
         summaries.append(summary)
         esc = meta.get("max_escaped")
         lines.append(f"{r.label:<40} {r.cfg.dx:>8g} {status:<9} {_s(esc, 'd'):>7} "
@@ -97,14 +80,14 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
     lines.append(f"self-convergence of Z(T) (default estimator), RMS over "
                  f"0 <= T <= {th['t_max_T']:g}:")
     if len(curves) == len(runs) and len(runs) >= 3:
-        _, diffs = self_convergence([c for _, c in curves], th["t_max_T"], int(th["n_grid"]))
+        _, diffs = convergence.self_convergence([c for _, c in curves], th["t_max_T"],
+                                                int(th["n_grid"]))
+        dxs = [r.cfg.dx for r, _ in curves]
         for i, e in enumerate(diffs):
-            a, b = curves[i][0], curves[i + 1][0]
-            lines.append(f"  e{i + 1} = |Z(dx={a.cfg.dx:g}) - Z(dx={b.cfg.dx:g})| = {e:.4f}")
-        for i in range(len(diffs) - 1):
+            lines.append(f"  e{i + 1} = |Z(dx={dxs[i]:g}) - Z(dx={dxs[i + 1]:g})| = {e:.4f}")
+        for i, p in enumerate(convergence.observed_orders(dxs, diffs)):
             e1, e2 = diffs[i], diffs[i + 1]
-            ratio = curves[i][0].cfg.dx / curves[i + 1][0].cfg.dx
-            p = math.log(e1 / e2) / math.log(ratio) if e1 > 0 and e2 > 0 else float("nan")
+            p = float("nan") if p is None else p
             ok = e2 < e1
             lines.append(f"  e{i + 1}/e{i + 2} = {e1 / e2 if e2 > 0 else float('inf'):.2f}, "
                          f"observed order p = {p:.2f}  {'decreasing' if ok else 'NOT decreasing'}")
@@ -139,21 +122,11 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
 
 def run_check(name: str, results="results", jobs: int | None = None,
               progress: bool | None = None) -> int:
-    from .experiments import load_experiment
-    from .sweep import run_sweep
-
     exp = load_experiment(name)  # validates the [check] table too
     run_sweep(exp, results, jobs=jobs, progress=progress)
     passed, text = evaluate(exp, results)
     print(text)
     return 0 if passed else 1
-
-
-def _read(path: Path) -> dict:
-    try:
-        return json.loads(Path(path).read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
-        return {}
 
 
 def _s(v, spec: str = ".3f") -> str:

@@ -1,22 +1,32 @@
-"""The harness commands of the CLI: ``sweep``, ``check`` and ``report``.
+"""The harness commands of the CLI: ``sweep``, ``analyse``, ``check`` and ``report``.
 
-``sphval.cli`` calls :func:`add_commands` when this module is present. Every command
-function returns an exit status; a :class:`~sphval.solver.config.ConfigError` raised before
-anything runs becomes a one-line error and exit status 2 in ``sphval.cli.main``.
+``sphval.cli`` calls :func:`add_commands`. Every command function returns an exit status; a
+:class:`~sphval.solver.config.ConfigError` or :class:`UsageError` raised before anything
+runs becomes a one-line error and exit status 2 in ``sphval.cli.main``.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
 import sys
 from pathlib import Path
+
+from ..solver.config import ConfigError
+from .cache import ResultStore
+from .check import run_check
+from .experiments import load_experiment
+from .sweep import analyse_runs, format_plan, plan, run_sweep
 
 DEFAULT_RESULTS = "results"
 DEFAULT_REPORTS = "reports"
 
 
-def _positive_int(text: str) -> int:
-    import argparse
+class UsageError(Exception):
+    """Bad command-line input: reported in one line with exit status 2."""
 
+
+def _positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
@@ -31,30 +41,28 @@ def _report_out(out) -> Path:
     return Path(out) if out else Path(DEFAULT_REPORTS)
 
 
-def cmd_sweep(args) -> int:
-    from .experiments import load_experiment
-    from .sweep import build_report_if_available, format_plan, plan, run_sweep
-    from .cache import ResultStore
+def _build_report(experiment_name: str, results, out_dir):
+    """sphval.report.build_report, imported here because the report stage (matplotlib)
+    takes a second to import and only the commands that build a report need it."""
+    from ..report import build_report
 
+    return build_report(experiment_name, results, out_dir)
+
+
+def cmd_sweep(args) -> int:
     exp = load_experiment(args.experiment)  # ConfigError -> exit 2, nothing written
     if args.force and args.retry_failed:
-        from ..cli import UsageError
-
         raise UsageError("--force already reruns failed runs; give one of --force, --retry-failed")
     jobs = args.jobs
     if args.dry_run:
-        import os
-
         planned = plan(exp, ResultStore(args.results), force=args.force,
                        retry_failed=args.retry_failed)
         print(format_plan(exp, planned, jobs or os.cpu_count() or 1))
         return 0
     if args.scheduler:
-        try:  # fail before anything is written if dask is missing
+        try:  # fail before anything is written if the optional dask extra is missing
             import dask.distributed  # noqa: F401
         except ImportError:
-            from ..solver.config import ConfigError
-
             raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
     counts = run_sweep(exp, args.results, jobs=jobs, scheduler=args.scheduler, force=args.force,
                        retry_failed=args.retry_failed)
@@ -63,7 +71,7 @@ def cmd_sweep(args) -> int:
           f"{Path(args.results) / 'index.csv'}")
     if not args.no_report:
         try:
-            path = build_report_if_available(exp.name, args.results, _report_out(None))
+            path = _build_report(exp.name, args.results, _report_out(None))
         except Exception as exc:  # the results are cached; a report problem is reported
             print(f"report: {type(exc).__name__}: {exc}", file=sys.stderr)
             return 1
@@ -72,21 +80,21 @@ def cmd_sweep(args) -> int:
     return 1 if counts["failed"] else 0
 
 
-def cmd_check(args) -> int:
-    from .check import run_check
+def cmd_analyse(args) -> int:
+    exp = load_experiment(args.experiment)
+    counts = analyse_runs(ResultStore(args.results), exp, force=args.force)
+    print(f"analyse {exp.name}: {len(exp.runs)} runs - {counts['recomputed']} recomputed, "
+          f"{counts['current']} already current, {counts['failed']} failed, "
+          f"{counts['missing']} not in the cache")
+    return 1 if counts["failed"] else 0
 
+
+def cmd_check(args) -> int:
     return run_check(args.experiment, args.results, jobs=args.jobs)
 
 
 def cmd_report(args) -> int:
-    try:
-        from ..report import build_report
-    except ImportError as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        print(f"sphval: error: the report module (sphval.report) is not available: {msg}",
-              file=sys.stderr)
-        return 2
-    path = build_report(args.experiment, args.results, _report_out(args.out))
+    path = _build_report(args.experiment, args.results, _report_out(args.out))
     print(path)
     return 0
 
@@ -106,6 +114,14 @@ def add_commands(subparsers) -> None:
     s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed")
     s.add_argument("--no-report", action="store_true", help="do not build the report at the end")
     s.set_defaults(func=cmd_sweep)
+
+    a = subparsers.add_parser(
+        "analyse", help="recompute the metrics of an experiment's cached runs whose analysis "
+                        "code changed (never simulates)")
+    a.add_argument("experiment", metavar="NAME_OR_PATH")
+    a.add_argument("--results", default=DEFAULT_RESULTS)
+    a.add_argument("--force", action="store_true", help="recompute every run's metrics")
+    a.set_defaults(func=cmd_analyse)
 
     c = subparsers.add_parser("check", help="run (or reuse) an experiment and apply its pass/fail gate")
     c.add_argument("experiment", metavar="NAME", help="experiment with a [check] table, e.g. ci")

@@ -11,155 +11,20 @@ filesystem, and both give bit-identical results (the solver is deterministic).
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 import os
 import sys
-import tempfile
 import time
-import traceback
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from pathlib import Path
 
-import numpy as np
-
+from ..io.rundir import TIMESERIES
+from ..solver.config import ConfigError
+from ..validation.compare import compare_run, ensure_metrics
 from .cache import COMPLETED, FAILED, PENDING, ResultStore
-from ..solver.config import ConfigError, SimConfig, from_dict
+from .cost import Estimate, estimate
 from .experiments import Experiment, RunSpec
-
-# Measured throughput, particle-steps per second on one core of the reference machine
-# (2-core x86 VM, sphval 0.1.0, default scheme; whole runs with the other core busy, so
-# pair rebuilds, sampling and output are included: ~20-30 % below `sphval bench`), as
-# (particles, rate) per dimension. Throughput falls with size (cache misses; in 3D each
-# particle has ~4x the neighbours of 2D). Estimates interpolate log-log, clamped at the ends.
-MEASURED_RATES = {
-    2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
-    3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
-}
-MEASURED_REACH = 3.0  # kernel support over dx of the measured runs (Wendland C2: 2 x 1.5)
-
-
-def nominal_rate(dim: int, n_particles: float) -> float:
-    """Expected particle-steps/s for a run of ``n_particles`` in ``dim`` dimensions."""
-    table = MEASURED_RATES[3 if dim == 3 else 2]
-    n = np.log([p for p, _ in table])
-    r = np.log([q for _, q in table])
-    return float(np.exp(np.interp(np.log(max(n_particles, 1.0)), n, r)))
-
-
-# ----------------------------------------------------------------------------- estimates
-def estimate_steps(cfg: SimConfig) -> int:
-    """Steps to t_end: fixed dt, or the acoustic limit with c + max|u| ~ 1.1 c."""
-    if cfg.timestep == "fixed":
-        return int(math.ceil(cfg.t_end / cfg.dt))
-    dt = cfg.cfl * cfg.h / (cfg.sound_speed * 1.1)
-    return int(math.ceil(cfg.t_end / dt))
-
-
-def estimate_particles(cfg: SimConfig) -> tuple[int, int]:
-    from ..solver.geometry import initial_state
-
-    init = initial_state(cfg)
-    n = init.position.shape[1]
-    return init.n_fluid, n - init.n_fluid
-
-
-@dataclass
-class Estimate:
-    n_fluid: int
-    n_wall: int
-    steps: int
-    dim: int = 2
-    reach: float = MEASURED_REACH  # kernel support radius over dx
-
-    @property
-    def particle_steps(self) -> float:
-        return float(self.n_fluid + self.n_wall) * self.steps
-
-    @property
-    def seconds(self) -> float:
-        return self.particle_steps / self.rate
-
-    @property
-    def rate(self) -> float:
-        """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)."""
-        return nominal_rate(self.dim, self.n_fluid + self.n_wall) * (MEASURED_REACH / self.reach) ** self.dim
-
-
-def estimate(cfg: SimConfig) -> Estimate:
-    from ..solver.simulation import kernel_for
-
-    nf, nw = estimate_particles(cfg)
-    reach = kernel_for(cfg).support * cfg.h_over_dx
-    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach)
-
-
-# ----------------------------------------------------------------------------- worker
-_WATCHER = "sphval-parent-watch"  # name of the thread that watches a worker's parent
-
-
-def _exit_when_orphaned(poll_s: float = 1.0) -> None:
-    """In a worker process: exit as soon as the process that started it is gone (a sweep
-    killed with kill -9 leaves no simulation running on).
-
-    The reference is the parent recorded when the worker was spawned, not ``getppid()`` at
-    the time of the call, so a sweep killed while its workers are still importing is
-    noticed too. Idempotent: one watcher thread per process.
-    """
-    import multiprocessing
-    import threading
-
-    parent = multiprocessing.parent_process()
-    if parent is None:
-        return  # the sweep's own process (jobs = 1)
-    if any(t.name == _WATCHER for t in threading.enumerate()):
-        return
-
-    def watch():
-        while os.getppid() == parent.pid:
-            time.sleep(poll_s)
-        os._exit(1)
-
-    threading.Thread(target=watch, name=_WATCHER, daemon=True).start()
-
-
-def _terminate_workers(pool) -> None:
-    """Stop a ProcessPoolExecutor's running workers now (on Ctrl-C or SIGTERM)."""
-    if hasattr(pool, "terminate_workers"):  # Python >= 3.14
-        pool.terminate_workers()
-        return
-    for proc in list((getattr(pool, "_processes", None) or {}).values()):
-        proc.terminate()
-
-
-def simulate_run(cfg_dict: dict, label: str) -> dict:
-    """Simulate one configuration; return status and every file of its run directory.
-
-    Never raises for a solver problem: an exception is returned as a failed run with its
-    traceback in ``error.txt``.
-    """
-    _exit_when_orphaned()  # already running in a pool worker (its initializer); dask workers
-    from ..io.runner import run_to_directory
-
-    t0 = time.time()
-    with tempfile.TemporaryDirectory(prefix="sphval-run-") as tmp:
-        out = Path(tmp) / "run"
-        status, reason, meta = FAILED, None, {}
-        try:
-            cfg = from_dict(cfg_dict)
-            meta = run_to_directory(cfg, out, progress=False, label=label)
-            status = COMPLETED if meta.get("status") == "completed" else FAILED
-            reason = meta.get("reason")
-            if status == FAILED and not reason:
-                reason = f"solver status {meta.get('status')!r}"
-        except Exception as exc:  # recorded as a failed run with its traceback
-            reason = f"{type(exc).__name__}: {exc}".splitlines()[0]
-            out.mkdir(parents=True, exist_ok=True)
-            (out / "error.txt").write_text(traceback.format_exc())
-        files = {}
-        for p in sorted(out.rglob("*")):
-            if p.is_file():
-                files[p.relative_to(out).as_posix()] = p.read_bytes()
-    return {"status": status, "reason": reason, "files": files,
-            "worker_wall_s": time.time() - t0, "host": os.uname().nodename}
+from .workers import _exit_when_orphaned, _terminate_workers, simulate_run
 
 
 # ----------------------------------------------------------------------------- planning
@@ -210,7 +75,7 @@ def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> st
     wall = max(total / max(jobs, 1), longest)
     lines.append(f"to run: {len(todo)} of {len(planned)} "
                  f"({sum(p.est.particle_steps for p in todo) / 1e6:.1f} M particle-steps, "
-                 f"~{_fmt_seconds(total)} of CPU at the measured throughput (sphval.harness.sweep.MEASURED_RATES), "
+                 f"~{_fmt_seconds(total)} of CPU at the measured throughput (sphval.harness.cost.MEASURED_RATES), "
                  f"~{_fmt_seconds(wall)} with {jobs} job{'s' if jobs != 1 else ''})")
     return "\n".join(lines)
 
@@ -263,7 +128,7 @@ class SweepProgress:
 
 # ----------------------------------------------------------------------------- executors
 def dask_client(address: str):
-    try:
+    try:  # optional dependency (extra 'dask')
         from dask.distributed import Client
     except ImportError:
         raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
@@ -273,27 +138,7 @@ def dask_client(address: str):
         raise ConfigError(f"cannot connect to the Dask scheduler at {address!r}: {exc}") from None
 
 
-class _Result:
-    """A finished in-process call with the Future interface the loop uses."""
-
-    def __init__(self, fn, *args):
-        try:
-            self._value, self._exc = fn(*args), None
-        except BaseException as exc:  # noqa: BLE001 - re-raised by result()
-            self._value, self._exc = None, exc
-
-    def done(self):
-        return True
-
-    def result(self):
-        if self._exc is not None:
-            raise self._exc
-        return self._value
-
-
 def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict) -> str:
-    from ..validation.compare import compare_run
-
     run = p.run
     old = store.run_info(run.key)  # a rerun keeps the run's other experiments
     names = [n for n in (old.get("experiments") or []) if n != experiment.name]
@@ -313,7 +158,7 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
     files = result["files"]
 
     def after_move(run_dir):
-        if "timeseries.csv" in files:
+        if TIMESERIES in files:
             compare_run(run_dir)
 
     store.store(run.key, files, info, after_move=after_move)
@@ -347,47 +192,23 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
                          enabled=progress)
     try:
         if client is not None:
-            submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label,  # noqa: E731
-                                             key=f"sphval-{p.run.key}-{os.getpid()}", pure=False)
+            results = _as_completed(todo, lambda p: client.submit(
+                simulate_run, p.run.cfg.to_dict(), p.run.label,
+                key=f"sphval-{p.run.key}-{os.getpid()}", pure=False))
         elif jobs > 1 and len(todo) > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-
             pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)),
                                        mp_context=mp.get_context("spawn"),
                                        initializer=_exit_when_orphaned)
-            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
-        else:
-            submit = None  # in-process, one at a time
-
-        if submit is None:
-            for p in todo:
-                prog.update(force=True)
-                status = _finish(store, experiment, p, simulate_run(p.run.cfg.to_dict(), p.run.label))
-                counts[status] += 1
-                prog.finished(p, status)
-                if log:
-                    log(f"{p.run.label}: {status}")
-        else:
-            pending = {submit(p): p for p in todo}
-            while pending:
-                done = [f for f in pending if f.done()]
-                if not done:
-                    prog.update()
-                    time.sleep(0.1)
-                    continue
-                for f in done:
-                    p = pending.pop(f)
-                    try:
-                        result = f.result()
-                    except Exception as exc:  # the worker process itself died
-                        result = {"status": FAILED, "files": {},
-                                  "reason": f"worker error: {type(exc).__name__}: {exc}".splitlines()[0]}
-                    status = _finish(store, experiment, p, result)
-                    counts[status] += 1
-                    prog.finished(p, status)
-                    if log:
-                        log(f"{p.run.label}: {status}")
+            results = _as_completed(todo, lambda p: pool.submit(
+                simulate_run, p.run.cfg.to_dict(), p.run.label), prog.update)
+        else:  # in-process, one at a time
+            results = ((p, simulate_run(p.run.cfg.to_dict(), p.run.label)) for p in todo)
+        for p, result in results:
+            status = _finish(store, experiment, p, result)
+            counts[status] += 1
+            prog.finished(p, status)
+            if log:
+                log(f"{p.run.label}: {status}")
     except BaseException:  # Ctrl-C / SIGTERM: unfinished runs stay pending, workers stop now
         if pool is not None:
             _terminate_workers(pool)
@@ -400,13 +221,52 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
             pool.shutdown(wait=True, cancel_futures=True)
         if client is not None:
             client.close()
+    analyse_runs(store, experiment)
+    store.write_index()
     return counts
 
 
-def build_report_if_available(experiment_name: str, results, out_dir=None):
-    """Call sphval.report.build_report when the report module is installed."""
-    try:
-        from ..report import build_report
-    except ImportError:
-        return None
-    return build_report(experiment_name, results, out_dir)
+def _as_completed(todo: list[Planned], submit, idle=None):
+    """Submit every run, then yield (planned, result) as each finishes; a worker that died
+    gives a failed result with the reason."""
+    pending = {submit(p): p for p in todo}
+    while pending:
+        done = [f for f in pending if f.done()]
+        if not done:
+            if idle is not None:
+                idle()
+            time.sleep(0.1)
+            continue
+        for f in done:
+            p = pending.pop(f)
+            try:
+                result = f.result()
+            except Exception as exc:  # the worker process itself died
+                result = {"status": FAILED, "files": {},
+                          "reason": f"worker error: {type(exc).__name__}: {exc}".splitlines()[0]}
+            yield p, result
+
+
+def analyse_runs(store: ResultStore, experiment: Experiment, force: bool = False) -> dict:
+    """The analysis stage: recompute metrics.json of the experiment's stored runs whose
+    metrics were written by other analysis code (or are missing). Never simulates.
+    Returns counts: ``current``, ``recomputed``, ``failed`` (analysis errors, each recorded
+    in the run's compare_error.txt) and ``missing`` (runs not in the cache)."""
+    counts = {"current": 0, "recomputed": 0, "failed": 0, "missing": 0}
+    for run in experiment.runs:
+        d = store.run_dir(run.key)
+        if store.status(run.key) == PENDING or not (d / TIMESERIES).is_file():
+            counts["missing"] += 1
+            continue
+        try:
+            if force:
+                compare_run(d)
+                recomputed = True
+            else:
+                _, recomputed = ensure_metrics(d)
+        except Exception as exc:  # an analysis problem is recorded, the run is kept
+            store.record_analysis_error(run.key, exc)
+            counts["failed"] += 1
+            continue
+        counts["recomputed" if recomputed else "current"] += 1
+    return counts

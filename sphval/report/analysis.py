@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..validation import convergence
+from ..validation.curves import finite as _finite
 from .data import Run
 
 __all__ = [
@@ -22,7 +24,7 @@ __all__ = [
     "velocity_record",
 ]
 
-T_SELF_MAX = 3.0  # self-convergence differences are taken on T <= 3
+T_SELF_MAX = convergence.T_MAX  # self-convergence differences are taken on T <= 3
 
 
 def _family_key(run: Run) -> str:
@@ -65,58 +67,39 @@ def convergence_families(runs: list[Run]) -> list[ConvergenceFamily]:
     return fams
 
 
-def _common_grid(curves, t_max: float, n: int = 200):
-    lo = max(float(np.nanmin(T)) for T, _ in curves)
-    hi = min([t_max] + [float(np.nanmax(T)) for T, _ in curves])
-    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
-        return None
-    return np.linspace(lo, hi, n)
+def _front_curves(fam: ConvergenceFamily):
+    """The families' default-estimator fronts (T, Z), coarse to fine; None if one lacks it."""
+    curves = [r.front_xz() for r in fam.runs]
+    return None if any(c is None for c in curves) else curves
 
 
-def _finite(T, Z):
-    ok = np.isfinite(T) & np.isfinite(Z)
-    return T[ok], Z[ok]
-
-
-def self_convergence(fam: ConvergenceFamily) -> list[dict]:
-    """L2 (RMS) difference of Z(T) on T <= 3 between successive resolutions.
+def self_convergence(fam: ConvergenceFamily, t_max: float = T_SELF_MAX) -> list[dict]:
+    """L2 (RMS) difference of Z(T) on T <= t_max between successive resolutions, on the
+    grid common to the whole family (:func:`sphval.validation.convergence.self_convergence`,
+    the same computation as ``sphval check``).
 
     One entry per pair (coarser, finer): ``dx`` is the finer spacing of the pair.
     """
-    out = []
-    for coarse, fine in zip(fam.runs[:-1], fam.runs[1:]):
-        entry = {"dx_coarse": coarse.dx, "dx": fine.dx, "diff": None, "reason": None,
-                 "T_range": None}
-        c1, c2 = coarse.front_xz(), fine.front_xz()
-        if c1 is None or c2 is None:
-            entry["reason"] = "no front column"
-            out.append(entry)
-            continue
-        c1, c2 = _finite(*c1), _finite(*c2)
-        if c1[0].size < 2 or c2[0].size < 2:
-            entry["reason"] = "fewer than 2 front samples"
-            out.append(entry)
-            continue
-        grid = _common_grid([c1, c2], T_SELF_MAX)
-        if grid is None:
-            entry["reason"] = "no common T range"
-            out.append(entry)
-            continue
-        d = np.interp(grid, *c2) - np.interp(grid, *c1)
-        entry["diff"] = float(np.sqrt(np.mean(d * d)))
-        entry["T_range"] = [float(grid[0]), float(grid[-1])]
-        out.append(entry)
-    return out
+    entries = [{"dx_coarse": c.dx, "dx": f.dx, "diff": None, "reason": None, "T_range": None}
+               for c, f in zip(fam.runs[:-1], fam.runs[1:])]
+    curves = _front_curves(fam)
+    if curves is None:
+        reason = "no front column"
+    else:
+        try:
+            grid, diffs = convergence.self_convergence(curves, t_max)
+        except ValueError as exc:
+            reason = str(exc)
+        else:
+            for e, d in zip(entries, diffs):
+                e["diff"], e["T_range"] = d, [float(grid[0]), float(grid[-1])]
+            return entries
+    for e in entries:
+        e["reason"] = reason
+    return entries
 
 
-def fitted_order(dx, err) -> float | None:
-    """Slope of log(err) against log(dx) (least squares) over finite positive pairs."""
-    dx = np.asarray(dx, dtype=float)
-    err = np.asarray([np.nan if e is None else e for e in err], dtype=float)
-    ok = np.isfinite(dx) & np.isfinite(err) & (dx > 0) & (err > 0)
-    if ok.sum() < 2 or np.ptp(np.log(dx[ok])) == 0:
-        return None
-    return float(np.polyfit(np.log(dx[ok]), np.log(err[ok]), 1)[0])
+fitted_order = convergence.fitted_order
 
 
 def front_at(run: Run, T_star: float) -> float | None:
@@ -130,66 +113,12 @@ def front_at(run: Run, T_star: float) -> float | None:
 
 
 def gci(fam: ConvergenceFamily, Fs: float = 1.25) -> dict:
-    """Roache's grid convergence index for the finest three resolutions of a family.
-
-    The quantity is the front position Z at T* = min(3, last T common to the three runs).
-    Unequal refinement ratios use the fixed-point iteration for the apparent order p
-    (Celik et al. 2008): p = |ln|e32/e21| + q(p)| / ln r21,
-    q(p) = ln((r21^p - s)/(r32^p - s)), s = sign(e32/e21).
-    GCI_fine = Fs |(f2 - f1)/f1| / (r21^p - 1).
-    """
-    out = {"quantity": None, "T_star": None, "dx": None, "f": None, "r21": None, "r32": None,
-           "p": None, "f_extrapolated": None, "gci_fine": None, "gci_coarse": None,
-           "asymptotic_ratio": None, "Fs": Fs, "reason": None}
-    if len(fam.runs) < 3:
-        out["reason"] = "needs three resolutions"
-        return out
-    r3, r2, r1 = fam.runs[-3:]  # coarse, medium, fine
-    curves = [r.front_xz() for r in (r1, r2, r3)]
-    if any(c is None for c in curves):
-        out["reason"] = "no front column"
-        return out
-    curves = [_finite(*c) for c in curves]
-    if any(c[0].size < 2 for c in curves):
-        out["reason"] = "fewer than 2 front samples"
-        return out
-    T_star = min([T_SELF_MAX] + [float(c[0].max()) for c in curves])
-    f1, f2, f3 = (float(np.interp(T_star, *c)) for c in curves)
-    h1, h2, h3 = r1.dx, r2.dx, r3.dx
-    out.update(quantity="Z(T*)", T_star=T_star, dx=[h1, h2, h3], f=[f1, f2, f3],
-               r21=h2 / h1, r32=h3 / h2)
-    e21, e32 = f2 - f1, f3 - f2
-    if e21 == 0 or e32 == 0:
-        out["reason"] = "identical solutions on two grids; order undefined"
-        return out
-    r21, r32 = h2 / h1, h3 / h2
-    s = math.copysign(1.0, e32 / e21)
-    ratio = abs(e32 / e21)
-    p = abs(math.log(ratio)) / math.log(r21)
-    for _ in range(200):
-        try:
-            q = math.log((r21 ** p - s) / (r32 ** p - s))
-        except (ValueError, ZeroDivisionError, OverflowError):
-            out["reason"] = "apparent order iteration failed"
-            return out
-        p_new = abs(math.log(ratio) + q) / math.log(r21)
-        if abs(p_new - p) < 1e-10:
-            p = p_new
-            break
-        p = p_new
-    if s < 0:
-        out["reason"] = "oscillatory convergence (e32/e21 < 0)"
-    if not math.isfinite(p) or p <= 0 or f1 == 0:
-        out["reason"] = out["reason"] or "apparent order not positive"
-        out["p"] = p if math.isfinite(p) else None
-        return out
-    out["p"] = p
-    out["f_extrapolated"] = (r21 ** p * f1 - f2) / (r21 ** p - 1)
-    out["gci_fine"] = Fs * abs(e21 / f1) / (r21 ** p - 1)
-    out["gci_coarse"] = Fs * abs(e32 / f2) / (r32 ** p - 1)
-    if out["gci_fine"] > 0:
-        out["asymptotic_ratio"] = out["gci_coarse"] / (r21 ** p * out["gci_fine"])
-    return out
+    """Roache's GCI of Z(T*) for the finest three resolutions of a family
+    (:func:`sphval.validation.convergence.gci`)."""
+    curves = _front_curves(fam)
+    if curves is None and len(fam.runs) >= 3:
+        return {**convergence.gci([], [], Fs=Fs), "reason": "no front column"}
+    return convergence.gci(fam.dxs, curves or [], T_SELF_MAX, Fs)
 
 
 def _max(arr):

@@ -17,26 +17,23 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..validation.nondim import (
-    G_DEFAULT,
-    aspect_ratio_n2,
-    front_position,
-    height_time,
-    martin_moyce_time,
-    residual_height,
+from ..io import rundir
+from ..io.rundir import RunDirError
+from ..validation.compare import ensure_metrics
+from ..validation.curves import ColumnGeometry, front_curve, height_curve
+from ..validation.nondim import G_DEFAULT, aspect_ratio_n2
+from ..validation.reference import (
+    PRIMARY_FRONT_REFERENCE,
+    ReferenceMismatchError,
+    UnknownReferenceError,
+    check_conventions,
+    load_reference,
 )
-from ..validation.reference import PRIMARY_FRONT_REFERENCE, ReferenceMismatchError, check_conventions, load_reference
 
 __all__ = ["Run", "scan_runs", "sweep_axes", "sort_key", "fmt_value", "params_label"]
 
 
-def _read_json(path: Path) -> dict | None:
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
-        return None
-    return data if isinstance(data, dict) else None
+_read_json = rundir.load_json
 
 
 def fmt_value(v: Any) -> str:
@@ -153,13 +150,9 @@ class Run:
     # -- time series -------------------------------------------------------------------
     def timeseries(self) -> pd.DataFrame | None:
         if self._ts is None and self._ts_error is None:
-            p = self.path / "timeseries.csv"
             try:
-                ts = pd.read_csv(p)
-                if "t_s" not in ts.columns:
-                    raise ValueError("no t_s column")
-                self._ts = ts
-            except (OSError, ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+                self._ts = rundir.read_timeseries(self.path)
+            except RunDirError as exc:
                 self._ts_error = f"timeseries.csv unreadable: {exc}"
         return self._ts
 
@@ -170,30 +163,28 @@ class Run:
         return ts[name].to_numpy(dtype=float)
 
     def t(self) -> np.ndarray | None:
-        return self.column("t_s")
+        return self.column(rundir.T_COLUMN)
+
+    @property
+    def geometry(self) -> ColumnGeometry:
+        return ColumnGeometry(self.a, self.H0, self.g)
 
     def front_xz(self, estimator: str | None = None):
         """(T, Z) of the front by ``estimator`` (default: the run's default estimator)."""
-        t = self.t()
-        if t is None:
+        ts = self.timeseries()
+        if ts is None:
             return None
-        col = f"x_front_{estimator}_m" if estimator else "x_front_m"
-        x = self.column(col)
-        if x is None and estimator is None:
-            x = self.column(f"x_front_{self.default_estimator}_m")
-        if x is None:
-            return None
-        return martin_moyce_time(t, self.a, self.n2, self.g), front_position(x, self.a)
+        curve = front_curve(self.geometry, ts, estimator)
+        if curve is None and estimator is None:
+            curve = front_curve(self.geometry, ts, self.default_estimator)
+        return curve
 
     def height_tau_h(self):
-        t, eta = self.t(), self.column("column_height_m")
-        if t is None or eta is None:
-            return None
-        return height_time(t, self.a, self.g), residual_height(eta, self.H0)
+        ts = self.timeseries()
+        return None if ts is None else height_curve(self.geometry, ts)
 
     def snapshot_paths(self) -> list[Path]:
-        d = self.path / "snapshots"
-        return sorted(d.glob("snapshot_*.npz")) if d.is_dir() else []
+        return rundir.snapshot_paths(self.path)
 
 
 def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
@@ -208,7 +199,7 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
     if not runs_dir.is_dir():
         return completed, failed, unfinished
     for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
-        rj = _read_json(d / "run.json")
+        rj = _read_json(d / rundir.RUN_INFO)
         if rj is None:
             continue
         exps = rj.get("experiments") or []
@@ -216,17 +207,13 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
             exps = [exps]
         if name not in exps:
             continue
-        marker = d / "COMPLETE"
-        if not marker.is_file():
+        mark = rundir.marker_status(d)
+        if mark is None:
             unfinished += 1
             continue
-        try:
-            mark = marker.read_text(encoding="utf-8").strip()
-        except OSError:
-            mark = ""
-        status = str(rj.get("status") or mark or "failed")
-        if mark == "failed":
-            status = "failed"
+        status = str(rj.get("status") or mark)
+        if mark == rundir.FAILED:
+            status = rundir.FAILED
         params = rj.get("params") if isinstance(rj.get("params"), dict) else {}
         run = Run(
             key=str(rj.get("key") or d.name),
@@ -236,10 +223,15 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
             params=dict(params),
             experiments=list(exps),
             path=d,
-            config=_read_json(d / "config.json") or {},
-            meta=_read_json(d / "meta.json") or {},
-            metrics=_read_json(d / "metrics.json"),
+            config=_read_json(d / rundir.CONFIG) or {},
+            meta=_read_json(d / rundir.META) or {},
         )
+        analysis_problem = None
+        if (d / rundir.TIMESERIES).is_file():
+            try:  # metrics from the current analysis code (recomputed when stale)
+                run.metrics, _ = ensure_metrics(d)
+            except (RunDirError, ReferenceMismatchError, UnknownReferenceError, ValueError) as exc:
+                analysis_problem = f"analysis failed: {exc}"
         if run.reason is None and run.meta.get("reason"):
             run.reason = str(run.meta["reason"])
         if run.completed:
@@ -253,6 +245,7 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
                     run.n2  # noqa: B018 - validates the geometry
                 except (KeyError, ValueError, TypeError) as exc:
                     problem = f"bad geometry in config.json: {exc}"
+            problem = problem or analysis_problem
             if problem:
                 run.status = "failed"
                 run.reason = f"cached as completed but {problem}"

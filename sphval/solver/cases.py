@@ -12,12 +12,29 @@ from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
+class Comparisons:
+    """What a case is validated against: read by ``sphval.validation.compare`` and the
+    report, so that a new case declares its comparisons here and nowhere else.
+
+    The names are references of ``sphval.validation.reference`` (or families of them);
+    the solver itself never reads this.
+    """
+
+    martin_moyce: bool = False  # surge fronts (Table 2 + transcriptions) and Table 6 height
+    analytical: bool = False  # Ritter (dry bed) / Stoker (wet bed) front, while in the tank
+    at_rest: bool = False  # water at rest: the largest late speed against 2 % sqrt(g H)
+    impact: str | None = None  # "yeh-petroff": force on the column and probe velocity
+    snapshots: bool = False  # the report draws snapshot panels with the water profiles
+
+
+@dataclass(frozen=True)
 class Case:
     name: str
     description: str
     defaults: dict = field(default_factory=dict)
     paper_dx: float = 0.001
     paper_dt: float = 5.0e-6
+    compare: Comparisons = field(default_factory=Comparisons)
 
 
 CASES: dict[str, Case] = {}
@@ -33,6 +50,7 @@ _register(Case(
     dict(dim=2, column_width=0.1, column_height=0.2, tank_length=1.0, downstream_depth=0.0,
          tank_height=0.3, dx=0.0025, t_end=0.25, sample_interval=0.0025,
          snapshot_times=(0.0, 0.05, 0.1, 0.15, 0.2, 0.25)),
+    compare=Comparisons(martin_moyce=True, snapshots=True),
 ))
 _register(Case(
     "dry-bed-2",
@@ -40,6 +58,7 @@ _register(Case(
     dict(dim=2, column_width=0.38, column_height=0.15, tank_length=1.14, downstream_depth=0.0,
          tank_height=0.3, dx=0.005, t_end=1.0, sample_interval=0.005,
          snapshot_times=(0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0)),
+    compare=Comparisons(analytical=True, snapshots=True),
 ))
 _register(Case(
     "wet-bed",
@@ -47,6 +66,7 @@ _register(Case(
     dict(dim=2, column_width=0.38, column_height=0.15, tank_length=1.14, downstream_depth=0.018,
          tank_height=0.3, dx=0.0045, t_end=0.8, sample_interval=0.005,
          snapshot_times=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8)),
+    compare=Comparisons(analytical=True, snapshots=True),
 ))
 _register(Case(
     "hydrostatic-tank",
@@ -54,6 +74,7 @@ _register(Case(
     dict(dim=2, column_width=0.2, column_height=0.1, tank_length=0.2, downstream_depth=0.0,
          tank_height=0.15, dx=0.005, t_end=0.5, sample_interval=0.01,
          snapshot_times=(0.0, 0.5)),
+    compare=Comparisons(at_rest=True),
 ))
 _register(Case(
     "column-3d",
@@ -63,6 +84,7 @@ _register(Case(
          obstacle_x0=0.9, obstacle_x1=1.02, obstacle_y0=0.24, obstacle_y1=0.36,
          snapshot_times=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0)),
     paper_dx=0.01, paper_dt=2.0e-5,
+    compare=Comparisons(impact="yeh-petroff"),
 ))
 _register(Case(
     "yeh-petroff-3d",
@@ -76,6 +98,7 @@ _register(Case(
          probe_x=0.814, probe_y=0.305, probe_z=0.026,
          snapshot_times=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0)),
     paper_dx=0.01, paper_dt=2.0e-5,
+    compare=Comparisons(impact="yeh-petroff"),
 ))
 _register(Case(
     "hydrostatic-tank-3d",
@@ -84,4 +107,5 @@ _register(Case(
          downstream_depth=0.0, tank_height=0.15, dx=0.02, t_end=0.5, sample_interval=0.01,
          snapshot_times=(0.0, 0.5)),
     paper_dx=0.01, paper_dt=2.0e-5,
+    compare=Comparisons(at_rest=True),
 ))

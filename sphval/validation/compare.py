@@ -25,9 +25,10 @@ requested by name.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 import math
-import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -35,13 +36,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import impact
+from .. import __version__
+from ..io import rundir
 from ..io.atomic import write_text_atomic
+from ..io.rundir import RunDirError
+from ..solver.cases import CASES, Case
+from . import impact
 from . import metrics as M
+from .curves import column_geometry
 from .analytical import ritter_front_position, stoker_front_position, stoker_state
 from .nondim import (
-    G_DEFAULT,
-    aspect_ratio_n2,
     front_position,
     height_time,
     martin_moyce_time,
@@ -57,75 +61,61 @@ from .reference import (
     check_conventions,
     load_reference,
 )
+from .reference import data_dir as reference_data_dir
 
 __all__ = [
-    "ANALYTICAL_CASES",
+    "analysis_version",
+    "case_of",
+    "ensure_metrics",
     "RunDirError",
     "compare_run",
     "format_table",
     "main_compare",
 ]
 
-ANALYTICAL_CASES = ("dry-bed-2", "wet-bed")
-_FRONT_COL = re.compile(r"^x_front_(?P<name>.+)_m$")
+
+# ----------------------------------------------------------------------------- versions
+_ANALYSIS_SOURCES = Path(__file__).resolve().parent  # this package: every metric's code
 
 
-class RunDirError(ValueError):
-    """The run directory is missing, incomplete or unreadable."""
+@functools.lru_cache(maxsize=1)
+def analysis_version() -> str:
+    """The version of the analysis that wrote a metrics.json: the sphval version plus a hash
+    of the validation code, the run-directory reader and the reference data files.
+
+    Any change to how metrics are computed (code or data) gives a new version, so cached
+    metrics are recomputed (:func:`ensure_metrics`) without re-simulating: the simulation
+    cache key covers the physics only.
+    """
+    digest = hashlib.sha256()
+    files = sorted(_ANALYSIS_SOURCES.glob("*.py")) + [Path(rundir.__file__).resolve()]
+    files += sorted(p for p in reference_data_dir().rglob("*") if p.is_file())
+    for path in files:
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return f"{__version__}+{digest.hexdigest()[:12]}"
+
+
+def ensure_metrics(run_dir) -> tuple[dict, bool]:
+    """A run's metrics from the current analysis: metrics.json when it was written by this
+    :func:`analysis_version`, else recomputed (and rewritten). Returns (metrics, recomputed)."""
+    current = rundir.load_json(Path(run_dir) / rundir.METRICS)
+    if current is not None and current.get("analysis_version") == analysis_version():
+        return current, False
+    return compare_run(run_dir), True
+
+
+def case_of(cfg: dict, where) -> Case:
+    """The case preset a run's configuration names (its declared comparisons)."""
+    name = cfg.get("case")
+    if not isinstance(name, str) or name not in CASES:
+        raise RunDirError(f"{where}: unknown case {name!r}; known: {', '.join(CASES)}")
+    return CASES[name]
 
 
 # ----------------------------------------------------------------------------- reading
-def _read_json(path: Path) -> dict:
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except json.JSONDecodeError as exc:
-        raise RunDirError(f"{path}: invalid JSON ({exc})") from None
-    if not isinstance(data, dict):
-        raise RunDirError(f"{path}: expected a JSON object")
-    return data
-
-
-def _require_float(cfg: dict, key: str, path: Path) -> float:
-    if key not in cfg:
-        raise RunDirError(f"{path}: missing key {key!r}")
-    try:
-        value = float(cfg[key])
-    except (TypeError, ValueError):
-        raise RunDirError(f"{path}: key {key!r} is not a number: {cfg[key]!r}") from None
-    if not math.isfinite(value):
-        raise RunDirError(f"{path}: key {key!r} is not finite")
-    return value
-
-
 def _read_run(run_dir: Path) -> tuple[dict, dict, pd.DataFrame]:
-    if not run_dir.is_dir():
-        raise RunDirError(f"run directory not found: {run_dir}")
-    cfg_path = run_dir / "config.json"
-    ts_path = run_dir / "timeseries.csv"
-    for p in (cfg_path, ts_path):
-        if not p.is_file():
-            raise RunDirError(f"{run_dir}: missing {p.name}")
-    cfg = _read_json(cfg_path)
-    meta_path = run_dir / "meta.json"
-    meta = _read_json(meta_path) if meta_path.is_file() else {}
-    try:
-        ts = pd.read_csv(ts_path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise RunDirError(f"{ts_path}: unreadable CSV ({exc})") from None
-    if "t_s" not in ts.columns:
-        raise RunDirError(f"{ts_path}: no 't_s' column")
-    return cfg, meta, ts
-
-
-def _front_columns(ts: pd.DataFrame) -> dict[str, str]:
-    """Estimator name -> column, from the ``x_front_<name>_m`` columns."""
-    cols = {}
-    for col in ts.columns:
-        m = _FRONT_COL.match(col)
-        if m:
-            cols[m.group("name")] = col
-    return cols
+    return rundir.read_config(run_dir), rundir.read_meta(run_dir), rundir.read_timeseries(run_dir)
 
 
 # ----------------------------------------------------------------------------- JSON
@@ -167,10 +157,9 @@ def _front_metrics(T, Z, ref, a, n2, g) -> dict:
     return res
 
 
-def _analytical(cfg: dict, t, fronts: dict[str, np.ndarray], a, H0, g) -> dict | None:
-    case = str(cfg.get("case", ""))
+def _analytical(cfg: dict, case: Case, t, fronts: dict[str, np.ndarray], a, H0, g) -> dict | None:
     h1 = float(cfg.get("downstream_depth", 0.0) or 0.0)
-    if not (h1 > 0 or case in ANALYTICAL_CASES):
+    if not (h1 > 0 or case.compare.analytical):
         return None
     out: dict[str, Any] = {"h0_m": H0, "h1_m": h1, "x0_m": a, "by_estimator": {}}
     if h1 >= H0:
@@ -215,12 +204,12 @@ def _analytical(cfg: dict, t, fronts: dict[str, np.ndarray], a, H0, g) -> dict |
     return out
 
 
-def _impact(cfg: dict, ts: pd.DataFrame) -> dict | None:
-    """Force on the column and probe velocity against Yeh & Petroff (3D runs with a column
-    or a probe); None when the run has neither record."""
-    has_force = "obstacle_force_x_N" in ts.columns
-    has_probe = "probe_u_m_per_s" in ts.columns
-    if not (has_force or has_probe):
+def _impact(cfg: dict, case: Case, ts: pd.DataFrame) -> dict | None:
+    """Force on the column and probe velocity against Yeh & Petroff (cases that declare it,
+    with a column or a probe); None when the run has neither record."""
+    has_force = rundir.FORCE_COLUMN in ts.columns
+    has_probe = rundir.PROBE_U_COLUMN in ts.columns
+    if case.compare.impact != "yeh-petroff" or not (has_force or has_probe):
         return None
     why = impact.geometry_mismatch(cfg)
     if why is not None:
@@ -230,12 +219,12 @@ def _impact(cfg: dict, ts: pd.DataFrame) -> dict | None:
     if has_force:
         ref = load_reference("yeh-petroff-force")
         out["force"] = {"reference": "yeh-petroff-force", "citation": ref.source,
-                        **impact.force_metrics(t, ts["obstacle_force_x_N"].to_numpy(dtype=float),
+                        **impact.force_metrics(t, ts[rundir.FORCE_COLUMN].to_numpy(dtype=float),
                                                ref.x, ref.y)}
     if has_probe:
         ref = load_reference("yeh-petroff-velocity")
         out["velocity"] = {"reference": "yeh-petroff-velocity", "citation": ref.source,
-                           **impact.velocity_metrics(t, ts["probe_u_m_per_s"].to_numpy(dtype=float),
+                           **impact.velocity_metrics(t, ts[rundir.PROBE_U_COLUMN].to_numpy(dtype=float),
                                                      ref.x, ref.y)}
     return out
 
@@ -251,18 +240,22 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     """
     run_dir = Path(run_dir)
     cfg, meta, ts = _read_run(run_dir)
-    cfg_path = run_dir / "config.json"
-    a = _require_float(cfg, "column_width", cfg_path)
-    H0 = _require_float(cfg, "column_height", cfg_path)
-    g = float(cfg.get("gravity", G_DEFAULT))
-    if a <= 0 or H0 <= 0 or g <= 0:
-        raise RunDirError(f"{cfg_path}: column_width, column_height and gravity must be > 0")
-    n2 = aspect_ratio_n2(H0, a)
+    cfg_path = run_dir / rundir.CONFIG
+    geom = column_geometry(cfg, cfg_path)
+    a, H0, g, n2 = geom.a, geom.H0, geom.g, geom.n2
+    case = case_of(cfg, cfg_path)
+    h1 = float(cfg.get("downstream_depth", 0.0) or 0.0)
 
-    # which references
+    # which references: the case's declared ones, or the one requested by name
+    skipped: dict[str, str] = {}
     if reference is None:
-        front_names = list(FRONT_REFERENCES)
-        height_names = [HEIGHT_REFERENCE]
+        front_names, height_names = [], []
+        if case.compare.martin_moyce and h1 > 0:
+            for name in list(FRONT_REFERENCES) + [HEIGHT_REFERENCE]:
+                skipped[name] = (f"Martin & Moyce is a dry-bed experiment; this run has "
+                                 f"downstream_depth = {h1:g} m")
+        elif case.compare.martin_moyce:
+            front_names, height_names = list(FRONT_REFERENCES), [HEIGHT_REFERENCE]
         strict = False
     else:
         ref = load_reference(reference)  # UnknownReferenceError for a bad name
@@ -278,7 +271,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         strict = True
 
     t = ts["t_s"].to_numpy(dtype=float)
-    cols = _front_columns(ts)
+    cols = rundir.front_columns(ts)
     default = cfg.get("front_estimator") or meta.get("front_estimator")
     if not cols and "x_front_m" in ts.columns:
         cols = {str(default or "default"): "x_front_m"}
@@ -291,6 +284,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     fronts_Z = {name: front_position(x, a) for name, x in fronts_x.items()}
 
     result: dict[str, Any] = {
+        "analysis_version": analysis_version(),
         "run_dir": str(run_dir.resolve()),
         "case": cfg.get("case"),
         "dx_m": cfg.get("dx"),
@@ -311,7 +305,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         },
         "front": {},
         "height": {},
-        "skipped": {},
+        "skipped": skipped,
         "analytical": None,
         "estimator_spread": None,
         "summary": {},
@@ -353,8 +347,8 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
             "height_error": M.height_error(tau, H, ref.x, ref.y),
         }
 
-    result["analytical"] = _analytical(cfg, t, fronts_x, a, H0, g)
-    result["impact"] = _impact(cfg, ts) if reference is None else None
+    result["analytical"] = _analytical(cfg, case, t, fronts_x, a, H0, g)
+    result["impact"] = _impact(cfg, case, ts) if reference is None else None
     named = {k: v for k, v in fronts_Z.items() if k in cols}
     result["estimator_spread"] = M.estimator_spread(T, named)
 

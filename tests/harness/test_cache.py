@@ -123,7 +123,7 @@ def test_failed_run_recorded_and_skipped_unless_retry(tmp_path, capsys):
 
 
 def test_exception_in_worker_is_a_failed_run(tmp_path):
-    from sphval.harness.sweep import simulate_run
+    from sphval.harness.workers import simulate_run
 
     bad = resolve("dry-bed-1", {"dx": 0.01}).to_dict()
     bad["kernel"] = "no-such-kernel"

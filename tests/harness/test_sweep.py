@@ -15,7 +15,8 @@ import pytest
 from sphval.harness.cache import MARKER, ResultStore
 from sphval.cli import main
 from sphval.harness.experiments import load_experiment
-from sphval.harness.sweep import estimate, run_sweep
+from sphval.harness.cost import estimate
+from sphval.harness.sweep import run_sweep
 
 TINY = """
 name = "tiny"
@@ -124,7 +125,7 @@ def test_dask_gives_bit_identical_results(tiny, tmp_path):
 def test_self_convergence_on_synthetic_curves():
     import numpy as np
 
-    from sphval.harness.check import self_convergence
+    from sphval.validation.convergence import self_convergence
 
     T = np.linspace(0, 3.5, 200)
     exact = 1 + T**2 / 4
