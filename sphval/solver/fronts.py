@@ -126,7 +126,8 @@ def front_interpolated(ctx: FrontContext) -> float:
 FRONT_ESTIMATORS = {
     "max": (front_max, "furthest fluid particle + dx/2 (sensitive to spray)"),
     "main_body": (front_main_body, "furthest particle with >= front_min_neighbours fluid neighbours + dx/2"),
-    "interpolated": (front_interpolated, "largest x where the kernel fluid fraction dx/2 above the bed is >= 0.5"),
+    "interpolated": (front_interpolated, f"largest x where the kernel fluid fraction {PROBE_HEIGHT_DX:g} dx "
+                                         "above the bed is >= 0.5 (the fluid's edge, no offset)"),
 }
 
 

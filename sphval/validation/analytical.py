@@ -23,6 +23,7 @@ from scipy.optimize import brentq
 from .nondim import G_DEFAULT
 
 __all__ = [
+    "exact_front_position",
     "StokerState",
     "bin_centres",
     "depth_profile_from_particles",
@@ -129,6 +130,21 @@ def stoker_front_position(t, h0: float, h1: float, x0: float = 0.0, g: float = G
     st = stoker_state(h0, h1, g)
     x = x0 + st.S * np.asarray(t, dtype=float)
     return x if x.ndim else float(x)
+
+
+def exact_front_position(t, h0: float, h1: float, x0: float, tank_length: float | None = None,
+                         g: float = G_DEFAULT) -> np.ndarray:
+    """The shallow-water front x(t) of a dam break at x0: Stoker's bore on a wet bed
+    (h1 > 0), Ritter's front on a dry bed; NaN once it is past ``tank_length`` (the exact
+    solution knows no downstream wall)."""
+    if h1 > 0:
+        x = stoker_front_position(t, h0, h1, x0, g)
+    else:
+        x = ritter_front_position(t, h0, x0, g)
+    x = np.asarray(x, dtype=float)
+    if tank_length is not None and tank_length > x0:
+        x = np.where(x <= tank_length, x, np.nan)
+    return x
 
 
 def stoker_profile(x, t: float, h0: float, h1: float, x0: float = 0.0, g: float = G_DEFAULT):

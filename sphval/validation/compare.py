@@ -44,7 +44,7 @@ from ..solver.cases import CASES, Case
 from . import impact
 from . import metrics as M
 from .curves import column_geometry
-from .analytical import ritter_front_position, stoker_front_position, stoker_state
+from .analytical import exact_front_position, stoker_state
 from .nondim import (
     front_position,
     height_time,
@@ -174,15 +174,12 @@ def _analytical(cfg: dict, case: Case, t, fronts: dict[str, np.ndarray], a, H0, 
         out.update(model="ritter")
     out["front_speed_exact_m_per_s"] = speed
     t = np.asarray(t, dtype=float)
-    if h1 > 0:
-        x_exact = np.asarray(stoker_front_position(t, H0, h1, a, g), dtype=float)
-    else:
-        x_exact = np.asarray(ritter_front_position(t, H0, a, g), dtype=float)
-    valid = np.isfinite(t)
     tank = cfg.get("tank_length")
-    if tank is not None and float(tank) > a:
-        valid &= x_exact <= float(tank)
-        out["tank_length_m"] = float(tank)
+    tank = float(tank) if tank is not None and float(tank) > a else None
+    x_exact = exact_front_position(t, H0, h1, a, tank, g)
+    valid = np.isfinite(t) & np.isfinite(x_exact)
+    if tank is not None:
+        out["tank_length_m"] = tank
     out["t_range_s"] = [float(t[valid].min()), float(t[valid].max())] if valid.any() else None
     for name, x in fronts.items():
         err = M.curve_error(t[valid], x[valid], t[valid], x_exact[valid], axis="t")

@@ -207,3 +207,25 @@ def test_killed_sweep_stops_its_workers_and_leaves_runs_pending(tmp_path, sig, d
         assert proc.returncode == 130
     store = ResultStore(results)
     assert store.finished_keys() == []  # nothing half-done is marked complete
+
+
+def test_analyse_recomputes_stale_metrics_without_simulating(tiny, tmp_path, capsys):
+    import json
+
+    results = tmp_path / "res"
+    assert main(["sweep", str(tiny), "--results", str(results), "--jobs", "1", "--no-report"]) == 0
+    store = ResultStore(results)
+    keys = store.finished_keys()
+    d = store.run_dir(keys[0])
+    ts_stamp = (d / "timeseries.csv").stat().st_mtime_ns
+    m = json.loads((d / "metrics.json").read_text())
+    (d / "metrics.json").write_text(json.dumps(dict(m, analysis_version="old", summary={})))
+    capsys.readouterr()
+    assert main(["analyse", str(tiny), "--results", str(results)]) == 0
+    out = capsys.readouterr().out
+    assert "1 recomputed, 1 already current" in out
+    fresh = json.loads((d / "metrics.json").read_text())
+    assert fresh["analysis_version"] == m["analysis_version"] and fresh["summary"] == m["summary"]
+    assert (d / "timeseries.csv").stat().st_mtime_ns == ts_stamp  # not re-simulated
+    assert main(["analyse", str(tiny), "--results", str(results)]) == 0
+    assert "0 recomputed, 2 already current" in capsys.readouterr().out

@@ -186,3 +186,46 @@ def test_format_table_shows_none_as_dash(tmp_path):
     assert fe["rms"] is None and fe["reason"]
     table = C.format_table(m)
     assert "note:" in table and " - " in table
+
+
+def test_dry_bed_1_with_a_wet_bed_is_not_scored_against_martin_moyce(tmp_path):
+    run = _dry_bed_1_run(tmp_path / "wet")
+    cfg = json.loads((run / "config.json").read_text())
+    cfg["downstream_depth"] = 0.01
+    (run / "config.json").write_text(json.dumps(cfg))
+    m = C.compare_run(run)
+    assert m["front"] == {} and m["height"] == {} and m["summary"] == {}
+    assert "dry-bed experiment" in m["skipped"]["martin-moyce-table2"]
+    assert m["analytical"]["model"] == "stoker"  # a wet bed is compared with Stoker instead
+
+
+def test_cases_declare_what_they_are_compared_with(tmp_path):
+    # the same n^2 = 2 column in a case that does not declare Martin & Moyce: not compared
+    run = _dry_bed_1_run(tmp_path / "tank")
+    cfg = json.loads((run / "config.json").read_text())
+    cfg["case"] = "hydrostatic-tank"
+    (run / "config.json").write_text(json.dumps(cfg))
+    m = C.compare_run(run)
+    assert m["front"] == {} and m["analytical"] is None
+
+
+def test_unknown_case_in_config_is_refused(tmp_path):
+    run = _dry_bed_1_run(tmp_path / "nope")
+    cfg = json.loads((run / "config.json").read_text())
+    cfg["case"] = "no-such-case"
+    (run / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(C.RunDirError, match="unknown case 'no-such-case'"):
+        C.compare_run(run)
+
+
+def test_metrics_carry_the_analysis_version_and_stale_ones_are_recomputed(tmp_path):
+    run = _dry_bed_1_run(tmp_path / "run")
+    m, recomputed = C.ensure_metrics(run)
+    assert recomputed and m["analysis_version"] == C.analysis_version()
+    again, recomputed = C.ensure_metrics(run)
+    assert not recomputed and again == m
+    stale = dict(m, analysis_version="0.0.0+old", summary={"front_rms_Z": 123.0})
+    (run / "metrics.json").write_text(json.dumps(stale))
+    fresh, recomputed = C.ensure_metrics(run)
+    assert recomputed and fresh["summary"]["front_rms_Z"] == m["summary"]["front_rms_Z"]
+    assert json.loads((run / "metrics.json").read_text())["analysis_version"] == C.analysis_version()
