@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from ..solver.config import FIELDS, ConfigError, SimConfig, resolve
+from .cache import run_key
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -135,7 +136,6 @@ def _expand(product: dict, zipped: dict) -> list[dict]:
 # ----------------------------------------------------------------------------- parsing
 def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experiment:
     """Validate a parsed TOML document and expand it into resolved runs."""
-    from .cache import run_key
 
     where = name
     data = _check_table(where, data)

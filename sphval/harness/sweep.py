@@ -10,10 +10,8 @@ filesystem, and both give bit-identical results (the solver is deterministic).
 
 from __future__ import annotations
 
-import math
 import multiprocessing as mp
 import os
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -24,6 +22,7 @@ from ..validation.compare import compare_run, ensure_metrics
 from .cache import COMPLETED, FAILED, PENDING, ResultStore
 from .cost import Estimate, estimate
 from .experiments import Experiment, RunSpec
+from .progress import SweepProgress, fmt_seconds as _fmt_seconds
 from .workers import _exit_when_orphaned, _terminate_workers, simulate_run
 
 
@@ -44,16 +43,6 @@ def plan(experiment: Experiment, store: ResultStore, force: bool = False,
         todo = force or state == PENDING or (state == FAILED and retry_failed)
         out.append(Planned(run, state, estimate(run.cfg), todo))
     return out
-
-
-def _fmt_seconds(s: float) -> str:
-    if not math.isfinite(s):
-        return "?"
-    if s < 90:
-        return f"{s:.0f} s"
-    if s < 5400:
-        return f"{s / 60:.1f} min"
-    return f"{s / 3600:.1f} h"
 
 
 def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> str:
@@ -78,52 +67,6 @@ def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> st
                  f"~{_fmt_seconds(total)} of CPU at the measured throughput (sphval.harness.cost.MEASURED_RATES), "
                  f"~{_fmt_seconds(wall)} with {jobs} job{'s' if jobs != 1 else ''})")
     return "\n".join(lines)
-
-
-# ----------------------------------------------------------------------------- progress
-class SweepProgress:
-    """One status line on a terminal (stderr); silent otherwise."""
-
-    def __init__(self, name: str, todo: list[Planned], jobs: int, enabled: bool | None = None):
-        self.name = name
-        self.total_cost = sum(p.est.seconds for p in todo) or 1e-9
-        self.n = len(todo)
-        self.jobs = max(jobs, 1)
-        self.done = self.failed = 0
-        self.cost_done = 0.0
-        self.start = time.perf_counter()
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.last = 0.0
-
-    def finished(self, p: Planned, status: str) -> None:
-        self.done += 1
-        self.failed += status == FAILED
-        self.cost_done += p.est.seconds
-        self.update(force=True)
-
-    def update(self, force: bool = False) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if not force and now - self.last < 1.0:
-            return
-        self.last = now
-        elapsed = now - self.start
-        remaining = self.total_cost - self.cost_done
-        if self.cost_done > 0:
-            eta = remaining * elapsed / self.cost_done
-        else:
-            eta = max(remaining / self.jobs - elapsed, 0.0)
-        sys.stderr.write(
-            f"\r{self.name}: {self.done - self.failed} done, {self.failed} failed, "
-            f"{self.n - self.done} pending  elapsed {_fmt_seconds(elapsed)}  "
-            f"ETA {_fmt_seconds(eta)}   ")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
 
 
 # ----------------------------------------------------------------------------- executors

@@ -11,6 +11,7 @@ import platform
 import subprocess
 from pathlib import Path
 
+import meshio
 import numpy as np
 import pandas as pd
 import scipy
@@ -70,8 +71,6 @@ def save_vtk_snapshot(directory: Path, index: int, state, pressure, kind) -> Pat
     """A 3D snapshot as VTK XML unstructured grid (``.vtu``, opens in ParaView): every
     particle a vertex cell, with velocity, speed, pressure, density and kind as point data.
     Written with meshio, which handles the binary encoding and the XML schema."""
-    import meshio
-
     points = np.ascontiguousarray(state.position.T, dtype=float)
     n = points.shape[0]
     velocity = np.ascontiguousarray(state.velocity.T, dtype=float)

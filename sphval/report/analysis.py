@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..solver.cases import CASES
 from ..validation import convergence
 from ..validation.curves import finite as _finite
 from .data import Run
@@ -138,7 +139,7 @@ def _last(arr):
 def at_rest_speed_ratio(run: Run) -> float | None:
     """A tank of water at rest: the largest speed in the second half of the run over 2 % of
     sqrt(g H), the hydrostatic test's limit (< 1 passes). None for other cases."""
-    if not run.case.startswith("hydrostatic"):
+    if run.case not in CASES or not CASES[run.case].compare.at_rest:
         return None
     t, u = run.t(), run.column("max_speed_m_per_s")
     if t is None or u is None or not t.size:

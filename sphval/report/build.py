@@ -7,6 +7,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from ..solver.cases import CASES
 from ..solver.config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
 from ..validation.reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
 from ..io.runner import environment
@@ -25,7 +26,6 @@ from .html import Table, details, esc, figure_html, json_block, num, page
 __all__ = ["build_report"]
 
 BUILD_PREFIX = "Report built "
-SNAPSHOT_CASES = ("dry-bed-1", "dry-bed-2", "wet-bed")
 
 
 def _colour_panel(axes: list[str]) -> tuple[list[str], list[str]]:
@@ -347,7 +347,7 @@ def _height_section(fw, completed, cites: set) -> str:
 def _snapshot_section(fw, completed) -> str:
     out = []
     for case, rs in _by_case(completed).items():
-        if case not in SNAPSHOT_CASES:
+        if case not in CASES or not CASES[case].compare.snapshots:
             continue
         withsnap = [r for r in rs if r.snapshot_paths()]
         if not withsnap:
