@@ -226,6 +226,20 @@ def _impact(cfg: dict, case: Case, ts: pd.DataFrame) -> dict | None:
     return out
 
 
+def _applicable_reference(name: str, n2: float, strict: bool, skipped: dict):
+    """The reference series ``name`` when its conventions fit a run of aspect ratio n2;
+    otherwise None with the reason in ``skipped`` (or the mismatch raised when ``strict``)."""
+    ref = load_reference(name)
+    try:
+        check_conventions(ref, n2)
+    except ReferenceMismatchError as exc:
+        if strict:
+            raise
+        skipped[name] = str(exc)
+        return None
+    return ref
+
+
 def compare_run(run_dir, reference: str | None = None) -> dict:
     """Compute every applicable metric for a run and write ``metrics.json`` beside it.
 
@@ -309,13 +323,8 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     }
 
     for name in front_names:
-        ref = load_reference(name)
-        try:
-            check_conventions(ref, n2)
-        except ReferenceMismatchError as exc:
-            if strict:
-                raise
-            result["skipped"][name] = str(exc)
+        ref = _applicable_reference(name, n2, strict, result["skipped"])
+        if ref is None:
             continue
         result["front"][name] = {
             "citation": ref.source,
@@ -326,13 +335,8 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         }
 
     for name in height_names:
-        ref = load_reference(name)
-        try:
-            check_conventions(ref, n2)
-        except ReferenceMismatchError as exc:
-            if strict:
-                raise
-            result["skipped"][name] = str(exc)
+        ref = _applicable_reference(name, n2, strict, result["skipped"])
+        if ref is None:
             continue
         if "column_height_m" not in ts.columns:
             result["skipped"][name] = "timeseries.csv has no column_height_m column"

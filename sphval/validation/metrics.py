@@ -83,6 +83,13 @@ def _range(values: np.ndarray) -> list[float] | None:
     return [float(values.min()), float(values.max())] if values.size else None
 
 
+def _difference_stats(d: np.ndarray, where: np.ndarray) -> dict:
+    """RMS, largest magnitude and mean of the differences d (simulation minus reference),
+    and the range of the reference coordinate they cover."""
+    return {"rms": _f(_rms(d)), "max_abs": _f(np.max(np.abs(d))), "bias": _f(np.mean(d)),
+            "covered_range": _range(where)}
+
+
 # ----------------------------------------------------------------------------- metrics
 def curve_error(x_sim, y_sim, x_ref, y_ref, axis: str = "x") -> dict:
     """RMS and max |Δy| of a simulated curve on the reference's abscissae.
@@ -119,13 +126,7 @@ def curve_error(x_sim, y_sim, x_ref, y_ref, axis: str = "x") -> dict:
             f"[{xs[0]:.4g}, {xs[-1]:.4g}]"
         )
         return out
-    d = values - yr[covered]
-    out.update(
-        rms=_f(_rms(d)),
-        max_abs=_f(np.max(np.abs(d))),
-        bias=_f(np.mean(d)),
-        covered_range=_range(xr[covered]),
-    )
+    out.update(_difference_stats(values - yr[covered], xr[covered]))
     return out
 
 
@@ -210,13 +211,7 @@ def arrival_time_error(T_sim, Z_sim, T_ref, Z_ref) -> dict:
             "the reference Z values"
         )
         return out
-    d = t_arr[ok] - Tr[ok]
-    out.update(
-        rms=_f(_rms(d)),
-        max_abs=_f(np.max(np.abs(d))),
-        bias=_f(np.mean(d)),
-        covered_range=_range(Zr[ok]),
-    )
+    out.update(_difference_stats(t_arr[ok] - Tr[ok], Zr[ok]))
     return out
 
 
