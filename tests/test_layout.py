@@ -1,0 +1,69 @@
+"""The package is laid out by stage and every stage imports only the stages below it:
+solver < io < validation < report < harness < cli. No import cycles between modules."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import sphval
+
+ROOT = Path(sphval.__file__).resolve().parent
+STAGES = ["solver", "io", "validation", "report", "harness"]  # bottom to top; cli above all
+
+
+def _stage(module: str) -> int:
+    if module == "sphval":  # the package root holds only __version__: below every stage
+        return -1
+    parts = module.split(".")
+    if len(parts) > 1 and parts[1] in STAGES:
+        return STAGES.index(parts[1])
+    return len(STAGES)  # sphval, sphval.cli, sphval.__main__: the top
+
+
+def _imports(path: Path) -> list[str]:
+    """The sphval modules a file imports (relative imports resolved)."""
+    rel = path.relative_to(ROOT.parent).with_suffix("")
+    parts = list(rel.parts)
+    package = parts[:-1] if parts[-1] != "__init__" else parts[:-1]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if mod.startswith("sphval"):
+                out += [f"{mod}.{a.name}" if (ROOT.parent / f"{mod}.{a.name}".replace(".", "/")).exists()
+                        or (ROOT.parent / (f"{mod}.{a.name}".replace(".", "/") + ".py")).exists()
+                        else mod for a in node.names]
+        elif isinstance(node, ast.Import):
+            out += [a.name for a in node.names if a.name.startswith("sphval")]
+    return out
+
+
+FILES = sorted(ROOT.rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", FILES, ids=[str(p.relative_to(ROOT)) for p in FILES])
+def test_imports_only_go_down(path):
+    rel = path.relative_to(ROOT.parent).with_suffix("")
+    me = ".".join(rel.parts)
+    for target in _imports(path):
+        assert _stage(target) <= _stage(me), f"{me} imports {target} (a stage above it)"
+
+
+def test_solver_imports_nothing_outside_itself():
+    for path in sorted((ROOT / "solver").rglob("*.py")):
+        for target in _imports(path):
+            assert target.startswith("sphval.solver"), f"{path.name} imports {target}"
+
+
+def test_package_root_imports_nothing():
+    assert _imports(ROOT / "__init__.py") == []
+
+
+def test_stages_exist():
+    for stage in STAGES:
+        assert (ROOT / stage / "__init__.py").is_file()
