@@ -14,6 +14,9 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from .cases import CASES
+from .fronts import FRONT_ESTIMATORS
+
 
 class ConfigError(ValueError):
     """A configuration value is unknown or out of its allowed range."""
@@ -162,8 +165,6 @@ def paper_dt(case: str, dx: float) -> float:
     (5e-6 s at 1 mm in 2D, 2e-5 s at 0.01 m in 3D), scaled linearly with dx at other
     spacings. A choice (the paper ran one dx per case): it keeps the acoustic Courant number
     c dt / dx the paper's (0.175 in 2D, 0.07 in 3D)."""
-    from .cases import CASES
-
     c = CASES[case]
     return c.paper_dt * dx / c.paper_dx
 
@@ -240,8 +241,7 @@ def _range(name, value, lo, hi, lo_open=False, hi_open=False):
 def validate(cfg: SimConfig) -> SimConfig:
     """Check every field; return the config unchanged or raise ConfigError. The allowed
     model names come from the registries of :mod:`sphval.solver.models`."""
-    from .cases import CASES
-    from .fronts import FRONT_ESTIMATORS
+    # imported here: models -> walls -> geometry -> config would be a cycle at import time
     from .models import REGISTRIES
 
     def choice(name, value, allowed, hint=""):
@@ -317,7 +317,7 @@ def canonical(cfg: SimConfig) -> SimConfig:
     "none"``, ``delta`` with ``density_diffusion = "none"``, ``dt`` with an adaptive step) set
     to their field defaults: two configurations that run the same physics get the same
     config.json and the same cache key."""
-    from .models import canonical_parameters
+    from .models import canonical_parameters  # here, as in validate: an import cycle otherwise
 
     values = {f: getattr(cfg, f) for f in FIELDS}
     return dataclasses.replace(cfg, **canonical_parameters(
@@ -329,8 +329,6 @@ def resolve(case: str, overrides: dict[str, Any] | None = None,
     """Field defaults, then the case preset, then the named ``scheme`` (:data:`SCHEMES`;
     ``overrides`` may name it as ``"scheme"``), then ``overrides``; validated and
     canonicalised (:func:`canonical`)."""
-    from .cases import CASES
-
     if case not in CASES:
         raise ConfigError(f"unknown case {case!r}; allowed: {', '.join(CASES)}")
     overrides = dict(overrides or {})

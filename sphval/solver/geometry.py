@@ -17,7 +17,7 @@ Conventions (2D and 3D alike; the vertical axis is the last coordinate):
   surface, rho = rho0 + P / c^2 (the inverse of EOS (15)), so a column at rest starts in
   equilibrium. Wall particles take the hydrostatic value of the water above them.
 * Every particle has mass m = rho0 dx^d.
-* The optional gate (:func:`sphval.solver.walls.gate_positions`) comes last, after every
+* The optional gate (:func:`gate_positions`) comes last, after every
   fixed wall particle, with the hydrostatic density of the column it holds.
 """
 
@@ -175,10 +175,17 @@ class InitialState:
     pressure: np.ndarray | None = None  # (N,) the initial hydrostatic pressure rho0 g (eta - z)
 
 
+def gate_positions(cfg, geom: TankGeometry) -> np.ndarray:
+    """The gate's wall particles at t = 0: ``wall_layers`` cell columns downstream of
+    x = d1, from the bed (z = 0) to the top of the tank walls (across the whole width in 3D)."""
+    t = cfg.wall_layers * cfg.dx
+    lo = [cfg.column_width] + ([0.0] if cfg.dim == 3 else []) + [0.0]
+    hi = [cfg.column_width + t] + ([cfg.tank_width] if cfg.dim == 3 else []) + [geom.wall_height]
+    return lattice(lo, hi, cfg.dx)
+
+
 def initial_state(cfg: SimConfig) -> InitialState:
     """Lattice particles with hydrostatic density, fluid first, then walls (the gate last)."""
-    from .walls import gate_positions
-
     geom = tank_geometry(cfg)
     fluid = fluid_positions(geom, cfg.dx)
     wall, wall_kind = wall_positions(geom, cfg.dx, cfg.wall_layers)

@@ -155,17 +155,6 @@ def gate_lift(cfg, t: float) -> tuple[float, float, float]:
     return 0.0, 0.0, 0.0
 
 
-def gate_positions(cfg, geom: TankGeometry) -> np.ndarray:
-    """The gate's wall particles at t = 0: ``wall_layers`` cell columns downstream of
-    x = d1, from the bed (z = 0) to the top of the tank walls (across the whole width in 3D)."""
-    from .geometry import lattice
-
-    t = cfg.wall_layers * cfg.dx
-    lo = [cfg.column_width] + ([0.0] if cfg.dim == 3 else []) + [0.0]
-    hi = [cfg.column_width + t] + ([cfg.tank_width] if cfg.dim == 3 else []) + [geom.wall_height]
-    return lattice(lo, hi, cfg.dx)
-
-
 def gate_is_clear(cfg, z_bottom: float, position, n_fluid: int, support: float) -> bool:
     """True once the gate's bottom edge is a kernel support above every fluid particle."""
     top = float(position[-1][:n_fluid].max(initial=0.0))
