@@ -77,6 +77,7 @@ class SimConfig:
     gate_speed: float = _f(1.4, "gate lift speed V [m/s] (gate = 'constant-speed'; 0 = a gate that stays closed)")
     gate_acceleration: float = _f(10.0, "gate lift acceleration a [m/s^2] (gate = 'constant-acceleration')")
     gate_coefficients: tuple = _f((), "gate lift z = sum_k c_k t^k, the coefficients c_1, c_2, ... [m/s^k] (gate = 'polynomial')")
+    gate_slip: str = _f("free-slip", "the gate's wall condition: 'free-slip' (it slides past the water without dragging it) or 'no-slip' (its lift velocity enters the viscous and strain-rate terms)")
 
     # --- time integration -------------------------------------------------------------------
     integrator: str = _f("leapfrog", "time integrator (kick-drift-kick leapfrog, one force evaluation per step)")
@@ -274,6 +275,7 @@ def validate(cfg: SimConfig) -> SimConfig:
     _range("gate_acceleration", cfg.gate_acceleration, 0.0, 1e4, lo_open=True)
     for c in cfg.gate_coefficients:
         _range("gate_coefficients", c, -1e6, 1e6)
+    choice("gate_slip", cfg.gate_slip, ("free-slip", "no-slip"))
     if cfg.gate == "polynomial" and not cfg.gate_coefficients:
         raise ConfigError("gate_coefficients is empty; gate = 'polynomial' needs c_1, c_2, ...")
     if cfg.gate != "none" and cfg.downstream_depth > 0:

@@ -174,11 +174,11 @@ GATES = _registry(
     Model("none", "no gate: the column is released at t = 0 (the paper's idealisation; default)",
           paper="the paper's"),
     Model("constant-speed", "gate lifted at gate_speed from t = 0: z = V t",
-          params=("gate_speed",)),
+          params=("gate_speed", "gate_slip")),
     Model("constant-acceleration", "gate lifted with gate_acceleration from rest: z = a t^2 / 2",
-          params=("gate_acceleration",)),
+          params=("gate_acceleration", "gate_slip")),
     Model("polynomial", "gate lift z = sum_k c_k t^k (k = 1, 2, ...; gate_coefficients c_1, c_2, ...)",
-          params=("gate_coefficients",)),
+          params=("gate_coefficients", "gate_slip")),
 )
 
 

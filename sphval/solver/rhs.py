@@ -30,7 +30,7 @@ from .equations import (
     scatter_antisymmetric,
 )
 from .models import ARTIFICIAL_VISCOSITY, DENSITY_DIFFUSION, TURBULENCE, WALL_MODELS, WALL_PRESSURE
-from .walls import WallContext, WallState
+from .walls import WallContext, WallState, free_slip_velocity
 
 
 @dataclass
@@ -64,6 +64,7 @@ def wall_pass(cfg: SimConfig, walls: WallContext | None, kernel, pg: PairGeometr
     pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
     wall = WALL_MODELS[cfg.wall_model].apply(cfg, walls, kernel, pg, velocity, density, pressure)
     wall.pressure[n_fluid:] = WALL_PRESSURE[cfg.wall_pressure].apply(wall.pressure[n_fluid:])
+    wall.velocity = free_slip_velocity(cfg, walls, kernel, pg, wall.velocity)
     return wall
 
 

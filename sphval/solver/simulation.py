@@ -97,8 +97,9 @@ def wall_context(cfg: SimConfig, init, n: int | None = None) -> WallContext:
     nf = init.n_fluid
     n = init.position.shape[1] if n is None else n
     acc = [np.zeros(n - nf) for _ in range(cfg.dim)]
+    slip = np.flatnonzero(init.kind[nf:n] == GATE) if cfg.gate_slip == "free-slip" else None
     return WallContext(nf, init.pressure[nf:n].copy(), acc,
-                       tuple([0.0] * (cfg.dim - 1) + [-cfg.gravity]))
+                       tuple([0.0] * (cfg.dim - 1) + [-cfg.gravity]), slip)
 
 
 def choose_dt(cfg: SimConfig, state: State, rates, n_fluid: int,

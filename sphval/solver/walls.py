@@ -57,6 +57,7 @@ class WallContext:
     hydrostatic_pressure: np.ndarray  # initial rho0 g (eta - z) of every wall particle [Pa]
     wall_acceleration: list  # per dimension: prescribed acceleration a_w [m/s^2]
     gravity: tuple  # the gravity vector g [m/s^2]
+    free_slip: np.ndarray = None  # wall rows (index from n_fluid) that are free-slip (the gate)
 
 
 @dataclass
@@ -117,6 +118,30 @@ def adami_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallSt
         u[nf:] = np.where(has, 2.0 * v_w - u_tilde, v_w)
         mirrored.append(u)
     return WallState(pressure, density, mirrored)
+
+
+def free_slip_velocity(cfg, ctx, kernel, pg, velocity: list) -> list:
+    """Free-slip rows (``ctx.free_slip``, the gate by default): their velocity in the viscous
+    and strain-rate terms is the Shepard average of their fluid neighbours' velocity,
+    u_w = sum_f v_f W_wf / sum_f W_wf, so they exert no shear (a lifted gate slides past the
+    water without dragging it). Their position, and their velocity in continuity (10), keep
+    the prescribed motion. Unchanged when there are no free-slip rows."""
+    if ctx is None or ctx.free_slip is None or ctx.free_slip.size == 0:
+        return velocity
+    nf = ctx.n_fluid
+    nw = len(velocity[0]) - nf
+    fw = np.flatnonzero(pg.j >= nf)
+    f, w_idx = pg.i[fw], pg.j[fw] - nf
+    wgt = kernel.w(np.sqrt(pg.r2[fw]), cfg.h)
+    sum_w = np.bincount(w_idx, wgt, nw)[ctx.free_slip]
+    out = []
+    for d in range(cfg.dim):
+        u = velocity[d].copy()
+        avg = np.bincount(w_idx, velocity[d][f] * wgt, nw)[ctx.free_slip]
+        rows = nf + ctx.free_slip
+        u[rows] = np.where(sum_w > 0, avg / np.where(sum_w > 0, sum_w, 1.0), u[rows])
+        out.append(u)
+    return out
 
 
 WALL_MODEL_PASSES = {
