@@ -164,3 +164,35 @@ def test_a_removed_gate_exerts_no_force():
     pairs = build_pairs(gated.final_state.position, gated.n_fluid, kernel.support * gated.config.h)
     assert pairs.j.max() < len(gated.kind)
     assert gated.rows[-1]["x_front_m"] > gated.config.column_width + 2 * gated.config.dx
+
+
+@pytest.mark.parametrize("slip, expect_fluid_velocity", [("free-slip", True), ("no-slip", False)])
+def test_a_free_slip_gate_exerts_no_shear(slip, expect_fluid_velocity):
+    """Free-slip (the gate's default): the gate's velocity in the viscous and strain-rate
+    terms is its fluid neighbours' average, a uniform flow sees no shear from it; no-slip:
+    the gate's own (lift) velocity."""
+    from sphval.solver.rhs import wall_pass
+
+    cfg = resolve("dry-bed-1", dict(dx=0.01, gate="constant-speed", gate_slip=slip))
+    init = initial_state(cfg)
+    nf = init.n_fluid
+    kernel = kernel_for(cfg)
+    pairs = build_pairs(init.position, nf, kernel.support * cfg.h,
+                        n_fixed=int(np.sum(init.kind != GATE)))
+    pg = pair_geometry(pairs.i, pairs.j, init.position, kernel, cfg.h)
+    vel = np.zeros_like(init.position)
+    vel[0][:nf], vel[1][:nf] = 0.2, -0.3
+    gate = init.kind == GATE
+    vel[1][gate] = 1.4
+    ws = wall_pass(cfg, wall_context(cfg, init), kernel, pg, vel, init.density, nf)
+    touched = np.zeros(len(gate), bool)
+    touched[pg.j[pg.j >= nf]] = True
+    rows = gate & touched
+    assert rows.any()
+    if expect_fluid_velocity:
+        assert np.allclose(ws.velocity[0][rows], 0.2) and np.allclose(ws.velocity[1][rows], -0.3)
+    else:
+        assert np.all(ws.velocity[1][rows] == 1.4) and np.all(ws.velocity[0][rows] == 0.0)
+    # the fixed walls keep their own (zero) velocity under the continuity model
+    fixed = (np.arange(len(gate)) >= nf) & ~gate
+    assert np.all(ws.velocity[0][fixed] == 0.0)
