@@ -42,6 +42,7 @@ class Rates:
     nu_t_max: float
     geometry: PairGeometry  # the pair geometry of this pass, reused by density_rate
     density: np.ndarray  # the density this pass used (wall rows: the wall model's)
+    velocity: list | None = None  # the velocity the pair terms used (wall rows: the wall model's)
 
 
 def density_rate(cfg: SimConfig, rates: Rates, velocity, mass, n_fluid: int) -> np.ndarray:
@@ -95,4 +96,4 @@ def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, ma
 
     acceleration = [scatter_antisymmetric(pg, masses, pair_acc[d], n) for d in range(dim)]
     acceleration[-1] -= cfg.gravity
-    return Rates(acceleration, pressure, nu_t_max, pg, density.copy())
+    return Rates(acceleration, pressure, nu_t_max, pg, density.copy(), wall.velocity)

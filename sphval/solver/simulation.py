@@ -229,6 +229,9 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
             vel[d][:nf] += half * rates.acceleration[d][:nf]
         if gate.size:  # the gate's velocity at the half step, as the fluid's
             vel[-1][gate] = gate_lift(cfg, state.t + half)[1]
+            if walls.free_slip is not None:  # a free-slip gate slides: continuity (10) sees
+                for d in range(cfg.dim):  # its neighbours' mean velocity, not its lift
+                    vel[d][gate] = rates.velocity[d][gate]
         rho += dt * density_rate(cfg, rates, vel, mass, nf)
         for d in range(cfg.dim):  # drift
             pos[d][:nf] += dt * vel[d][:nf]
