@@ -225,6 +225,9 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
                     out.append(f)
         return out
 
+    # keys that stand in for a scheme axis only (shown only where they vary)
+    explicit = {k for _, values, keys, _ in raw for k in list(values) + list(keys)}
+    via_scheme = {k for k in scheme_keys if k not in explicit}
     resolved = [(glabel, cfg, fields_of(axis_keys)) for glabel, cfg, axis_keys in resolved]
     dicts = [cfg.to_dict() for _, cfg, _ in resolved]
     candidates: list[str] = []
@@ -243,7 +246,7 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     seen: set[str] = set()
     for (glabel, cfg, axis_keys), d in zip(resolved, dicts):
         keys = [k for k in candidates if k != "case" and (k in axis_keys or k in varying)
-                and (k not in scheme_keys or k in varying)]
+                and (k not in via_scheme or k in varying)]
         params = {k: d[k] for k in keys}
         if "case" in axis_keys:
             params = {"case": cfg.case, **params}
