@@ -29,11 +29,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import SimConfig
+from .backends import make_backend
 from .diagnostics import sample
+from .execution import Execution
 from .geometry import initial_state, tank_geometry
 from .kernels import make_kernel
-from .neighbours import build_pairs, needs_rebuild
-from .rhs import compute_rates, density_rate
 from .walls import outside_count, reflect_obstacles, reflect_tank
 
 
@@ -64,6 +64,7 @@ class SimulationResult:
     mass: np.ndarray
     kind: np.ndarray
     snapshots_written: list = field(default_factory=list)
+    execution: dict = field(default_factory=dict)  # backend, threads, jit_s (not physics)
 
     @property
     def particle_steps_per_s(self) -> float:
@@ -129,10 +130,12 @@ class Progress:
 
 
 def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
-             max_steps: int | None = None) -> SimulationResult:
+             max_steps: int | None = None, execution: Execution | None = None) -> SimulationResult:
     """Run ``cfg`` to ``t_end`` (or ``max_steps``); never raises on a blow-up.
 
     ``on_snapshot(index, state, pressure, kind)`` is called at each of ``snapshot_times``.
+    ``execution`` picks the backend and threads (default: :meth:`Execution.from_env`); it
+    changes the order of floating-point sums, not the equations.
     """
     kernel = kernel_for(cfg)
     geom = tank_geometry(cfg)
@@ -141,10 +144,10 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     n = init.position.shape[1]
     mass = init.mass
     state = State(init.position.copy(), np.zeros_like(init.position), init.density.copy())
-    skin = cfg.skin * cfg.h
-    radius = kernel.support * cfg.h + skin
-    pairs = build_pairs(state.position, nf, radius)
-    rates = compute_rates(cfg, kernel, pairs, state.position, state.velocity, state.density, mass, nf)
+    execution = execution or Execution.from_env()
+    backend = make_backend(cfg, kernel, mass, nf, execution)
+    pairs = backend.build_pairs(state.position)
+    rates = backend.compute_rates(pairs, state.position, state.velocity, state.density)
 
     rows = []
     reflections = 0
@@ -182,15 +185,15 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         pos, vel, rho = state.position, state.velocity, state.density
         for d in range(cfg.dim):  # kick (fluid only: walls are fixed)
             vel[d][:nf] += half * rates.acceleration[d][:nf]
-        rho += dt * density_rate(cfg, rates, vel, mass, nf)
+        rho += dt * backend.density_rate(rates, vel)
         for d in range(cfg.dim):  # drift
             pos[d][:nf] += dt * vel[d][:nf]
         reflections += reflect_tank(pos, vel, nf, geom)
         if geom.obstacles:
             reflections += reflect_obstacles(pos, vel, nf, geom)
-        if needs_rebuild(pairs, pos, skin):
-            pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1, pairs.wall_tree)
-        rates = compute_rates(cfg, kernel, pairs, pos, vel, rho, mass, nf)
+        if backend.needs_rebuild(pairs, pos):
+            pairs = backend.build_pairs(pos, pairs)
+        rates = backend.compute_rates(pairs, pos, vel, rho)
         for d in range(cfg.dim):  # second kick
             vel[d][:nf] += half * rates.acceleration[d][:nf]
         state.t += dt
@@ -214,7 +217,9 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         progress.close()
     wall = time.perf_counter() - t0
     return SimulationResult(cfg, status, reason, rows, nf, n - nf, state.step, wall,
-                            pairs.n_builds, counts, state, mass, init.kind)
+                            pairs.n_builds, counts, state, mass, init.kind,
+                            execution={**execution.to_dict(), "threads": backend.threads,
+                                       "jit_s": backend.jit_s})
 
 
 def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:

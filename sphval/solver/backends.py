@@ -1,0 +1,59 @@
+"""The two backends behind one interface, chosen by :class:`~sphval.solver.execution.Execution`.
+
+A backend builds and refreshes the neighbour list and evaluates the two right-hand sides
+the integrator needs (:mod:`sphval.solver.simulation`):
+
+* ``build_pairs(position, previous=None)`` / ``needs_rebuild(pairs, position)``;
+* ``compute_rates(pairs, position, velocity, density)`` -> Rates (eqs. (11)-(15));
+* ``density_rate(rates, velocity)`` -> d rho/dt (eq. (10) [+ delta-SPH]).
+
+All arrays passed in and out are in the original particle order. ``numpy`` is
+:mod:`sphval.solver.rhs` and :mod:`sphval.solver.neighbours` unchanged (bit for bit the
+solver before backends existed); ``numba`` is :mod:`sphval.solver.fast`.
+"""
+
+from __future__ import annotations
+
+from .config import ConfigError, SimConfig
+from .execution import Execution
+from .neighbours import build_pairs, needs_rebuild
+from .rhs import compute_rates, density_rate
+
+
+class NumpyBackend:
+    """The readable reference: vectorised pair arrays from cKDTree, one core."""
+
+    name = "numpy"
+
+    def __init__(self, cfg: SimConfig, kernel, mass, n_fluid: int):
+        self.cfg, self.kernel, self.mass, self.nf = cfg, kernel, mass, n_fluid
+        self.skin = cfg.skin * cfg.h
+        self.radius = kernel.support * cfg.h + self.skin
+        self.jit_s = 0.0
+        self.threads = 1
+
+    def build_pairs(self, position, previous=None):
+        if previous is None:
+            return build_pairs(position, self.nf, self.radius)
+        return build_pairs(position, self.nf, self.radius, previous.n_builds + 1, previous.wall_tree)
+
+    def needs_rebuild(self, pairs, position) -> bool:
+        return needs_rebuild(pairs, position, self.skin)
+
+    def compute_rates(self, pairs, position, velocity, density):
+        return compute_rates(self.cfg, self.kernel, pairs, position, velocity, density, self.mass, self.nf)
+
+    def density_rate(self, rates, velocity):
+        return density_rate(self.cfg, rates, velocity, self.mass, self.nf)
+
+
+def make_backend(cfg: SimConfig, kernel, mass, n_fluid: int, execution: Execution | None = None):
+    """The backend ``execution`` names (default: :meth:`Execution.from_env`)."""
+    execution = execution or Execution.from_env()
+    if execution.backend == "numpy":
+        return NumpyBackend(cfg, kernel, mass, n_fluid)
+    try:
+        from .fast.backend import NumbaBackend
+    except ImportError as exc:  # numba is a dependency; say so in one line
+        raise ConfigError(f"backend 'numba' needs numba ({exc}); install it or use --backend numpy") from None
+    return NumbaBackend(cfg, kernel, mass, n_fluid, execution.n_threads)

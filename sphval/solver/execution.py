@@ -1,0 +1,81 @@
+"""How a run is executed - backend and threads - as opposed to what it computes.
+
+An :class:`Execution` is not part of the physics: it is *not* a :class:`SimConfig` field,
+does not enter ``config.json`` or the cache key, and is recorded in ``meta.json`` instead.
+Both backends compute the same equations; they differ in the order of floating-point sums
+(tests/solver/test_fast_backend.py bounds the difference).
+
+* ``backend``: ``"numba"`` (default) - compiled, parallel gather loops
+  (:mod:`sphval.solver.fast`); ``"numpy"`` - the readable reference
+  (:mod:`sphval.solver.rhs`, docs/equations.md), one core.
+* ``threads``: threads of the numba backend; 0 = every core this process may use.
+  The result does not depend on it (bit for bit).
+
+Environment: ``SPHVAL_BACKEND`` and ``SPHVAL_THREADS`` give the defaults; command-line
+options (``--backend``, ``--threads``) override them.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+
+from .config import ConfigError
+
+BACKENDS = ("numba", "numpy")
+DEFAULT_BACKEND = "numba"
+
+
+def available_cores() -> int:
+    """CPU cores this process may run on."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+@dataclass(frozen=True)
+class Execution:
+    backend: str = DEFAULT_BACKEND
+    threads: int = 0  # 0: all available cores
+
+    def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"backend={self.backend!r} is not known; allowed: {', '.join(BACKENDS)}")
+        if not isinstance(self.threads, int) or isinstance(self.threads, bool) or self.threads < 0:
+            raise ConfigError(f"threads={self.threads!r} is out of range; allowed an integer >= 0 "
+                              "(0 = all cores)")
+
+    @property
+    def n_threads(self) -> int:
+        """Threads actually used: 1 for numpy, else ``threads`` or every core."""
+        if self.backend == "numpy":
+            return 1
+        return self.threads if self.threads > 0 else available_cores()
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["threads"] = self.n_threads
+        return d
+
+    @classmethod
+    def from_env(cls, backend: str | None = None, threads: int | None = None) -> "Execution":
+        """Explicit values, else SPHVAL_BACKEND / SPHVAL_THREADS, else the defaults."""
+        if backend is None:
+            backend = os.environ.get("SPHVAL_BACKEND", "").strip() or DEFAULT_BACKEND
+        if threads is None:
+            text = os.environ.get("SPHVAL_THREADS", "").strip()
+            if text:
+                try:
+                    threads = int(text)
+                except ValueError:
+                    raise ConfigError(f"SPHVAL_THREADS={text!r} is not an integer") from None
+            else:
+                threads = 0
+        return cls(backend, threads)
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "Execution":
+        if not d:
+            return cls.from_env()
+        return cls(d.get("backend", DEFAULT_BACKEND), int(d.get("threads", 0)))

@@ -1,0 +1,180 @@
+"""The Numba backend: the interface of :class:`sphval.solver.backends.NumpyBackend` over
+the compiled cell list (:mod:`.cells`) and gather loops (:mod:`.rates`).
+
+The state stays in the original particle order (the integrator, the diagnostics, the
+snapshots and any caller see exactly what the NumPy backend gives them); each pass copies
+what it reads into the internal, cell-sorted order of the current neighbour list, and the
+results are copied back. The copies are O(N) and cost a few percent of a step; in return
+nothing outside this module knows that particles are reordered.
+
+Per-particle quantities that are not pair sums - EOS (15), the wall-pressure clamp, P/rho^2
+- are computed here with the NumPy expressions of :func:`sphval.solver.rhs.compute_rates`,
+in the original order, before the pair passes.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import SimConfig
+from ..eos import pressure_from_density
+from . import rates as R
+from .cells import NeighbourList, build_neighbours, needs_rebuild
+from .kernels import kernel_constants
+
+
+@dataclass
+class FastRates:
+    """What :class:`sphval.solver.rhs.Rates` holds (original order), plus the internal-order
+    geometry and density of the pass, which the next density rate reuses."""
+
+    acceleration: list  # per dimension, (N,)
+    pressure: np.ndarray  # (N,)
+    nu_t_max: float
+    geometry: None  # the NumPy backend's PairGeometry; none here
+    density: np.ndarray  # (N,) the density this pass used
+    pairs: NeighbourList
+    X: np.ndarray  # (dim, N) internal-order positions of this pass
+    rho: np.ndarray  # (N,) internal-order density of this pass
+
+
+def _set_threads(n: int) -> int:
+    import numba
+
+    n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(n)
+    return n
+
+
+class NumbaBackend:
+    name = "numba"
+    _warm = False  # compiled (or loaded from the disk cache) in this process
+
+    def __init__(self, cfg: SimConfig, kernel, mass, n_fluid: int, threads: int):
+        self.cfg, self.kernel, self.nf = cfg, kernel, n_fluid
+        self.mass = np.ascontiguousarray(mass, dtype=float)
+        self.uniform_mass = bool(np.all(self.mass == self.mass.flat[0]))
+        self.dim = cfg.dim
+        h = cfg.h
+        self.skin = cfg.skin * h
+        self.radius = kernel.support * h + self.skin
+        reach = kernel.support * h
+        self.reach2 = reach * reach  # pair_geometry keeps r^2 < reach * reach
+        self.kid, self.kc = kernel_constants(kernel, h)
+        # constants with the operations of the NumPy expressions they replace
+        self.eight_mu = 8.0 * cfg.viscosity
+        self.eps2 = 0.01 * h * h
+        self.alpha_c_h = cfg.artificial_viscosity * cfg.sound_speed * h
+        self.two_delta_h_c = 2.0 * cfg.delta * h * cfg.sound_speed
+        l = cfg.cs * h
+        self.l2 = l * l
+        self.ci_l2 = cfg.ci * l * l
+        self.use_turb = cfg.turbulence == "smagorinsky"
+        self.ncomp = self.dim * (self.dim + 1) // 2
+        self.threads = _set_threads(threads)
+        t0 = time.perf_counter()
+        if not NumbaBackend._warm:
+            warm_up()
+            NumbaBackend._warm = True
+        self.jit_s = time.perf_counter() - t0
+        self._mass_internal = None
+        self._mass_order = None
+
+    # ------------------------------------------------------------------ neighbours
+    def build_pairs(self, position, previous: NeighbourList | None = None) -> NeighbourList:
+        n_builds = 1 if previous is None else previous.n_builds + 1
+        return build_neighbours(position, self.nf, self.radius, n_builds)
+
+    def needs_rebuild(self, pairs: NeighbourList, position) -> bool:
+        return needs_rebuild(pairs, position, self.skin)
+
+    def _mass_of(self, pairs: NeighbourList) -> np.ndarray:
+        if self.uniform_mass:
+            return self.mass
+        if self._mass_order is not pairs.order:
+            out = np.empty_like(self.mass)
+            R.gather_scalar(self.mass, pairs.order, out)
+            self._mass_internal, self._mass_order = out, pairs.order
+        return self._mass_internal
+
+    # ------------------------------------------------------------------ right-hand sides
+    def compute_rates(self, pairs: NeighbourList, position, velocity, density) -> FastRates:
+        cfg, nf = self.cfg, self.nf
+        dim, n = position.shape
+        pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
+        if cfg.wall_pressure == "non-negative":
+            pressure[nf:] = np.maximum(pressure[nf:], 0.0)
+        p_over_rho2 = pressure / (density * density)
+        order = pairs.order
+        X = np.empty((dim, n))
+        U = np.empty((dim, n))
+        rho = np.empty(n)
+        R.gather_state(np.ascontiguousarray(position), np.ascontiguousarray(velocity),
+                       np.ascontiguousarray(density), order, X, U, rho)
+        pr2 = np.empty(n)
+        R.gather_scalar(p_over_rho2, order, pr2)
+        mass = self._mass_of(pairs)
+        nu_t_max = 0.0
+        if self.use_turb:
+            Rr = np.zeros((self.ncomp, n))
+            nu_t = np.zeros(n)
+            volume = self.mass / density
+            uniform_volume = bool(np.all(volume == volume.flat[0]))
+            R.strain_pass(pairs.row_start, pairs.nbr, X, U, rho, mass, uniform_volume, nf,
+                          self.kid, self.kc, self.reach2, self.l2, self.ci_l2, Rr, nu_t)
+            nu_t_max = float(nu_t[:nf].max(initial=0.0))
+        else:
+            Rr = np.zeros((1, 1))
+        A = np.empty((dim, n))
+        R.force_pass(pairs.row_start, pairs.nbr, X, U, rho, pr2, mass, self.uniform_mass,
+                     self.kid, self.kc, self.reach2, self.eight_mu, self.eps2,
+                     cfg.artificial_viscosity > 0.0, self.alpha_c_h, self.use_turb, Rr,
+                     cfg.gravity, A)
+        acc = np.empty((dim, n))
+        R.scatter_vector(A, order, acc)
+        return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho)
+
+    def density_rate(self, rates: FastRates, velocity) -> np.ndarray:
+        """eq. (10) [+ delta-SPH] on the geometry and density of ``rates``' pass."""
+        pairs = rates.pairs
+        dim, n = rates.X.shape
+        U = np.empty((dim, n))
+        R.gather_vector(np.ascontiguousarray(velocity), pairs.order, U)
+        out_internal = np.empty(n)
+        R.density_pass(pairs.row_start, pairs.nbr, rates.X, U, rates.rho, self._mass_of(pairs),
+                       self.uniform_mass, self.nf, self.kid, self.kc, self.reach2,
+                       self.cfg.density_diffusion == "delta-sph", self.two_delta_h_c, self.eps2,
+                       out_internal)
+        out = np.empty(n)
+        R.scatter_scalar(out_internal, pairs.order, out)
+        return out
+
+
+def warm_up() -> float:
+    """Compile (or load from the on-disk cache) every compiled function by running each
+    once on a tiny 2D problem; returns the seconds it took. The types match a real run's,
+    so a run never compiles inside its time loop."""
+    from ..config import resolve
+    from ..geometry import initial_state
+    from ..kernels import make_kernel
+
+    t0 = time.perf_counter()
+    cfg = resolve("hydrostatic-tank", {"dx": 0.02, "column_width": 0.08, "column_height": 0.08,
+                                       "tank_length": 0.08})
+    init = initial_state(cfg)
+    kernel = make_kernel(cfg.kernel, cfg.dim)
+    b = NumbaBackend.__new__(NumbaBackend)
+    NumbaBackend._warm = True  # the instance below must not recurse
+    import numba
+
+    b.__init__(cfg, kernel, init.mass, init.n_fluid, numba.get_num_threads())
+    pairs = b.build_pairs(init.position)
+    vel = np.zeros_like(init.position)
+    rates = b.compute_rates(pairs, init.position, vel, init.density)
+    b.density_rate(rates, vel)
+    b.needs_rebuild(pairs, init.position)
+    pairs.i  # the (i < j) pairs the diagnostics read
+    return time.perf_counter() - t0

@@ -1,0 +1,298 @@
+"""O(N) cell-linked list giving a full (directed) CSR neighbour list, compiled with Numba.
+
+The domain's bounding box is cut into cubic cells no smaller than the search radius
+``support * h + skin``, so every neighbour of a particle lies in its own cell or one of the
+3^d cells around it. Each rebuild
+
+1. orders the fluid particles by cell (a stable counting sort: x-major cell index), so that
+   particles that interact sit close together in memory (walls are fixed and keep their
+   lattice order, which is already local); ``order[k]`` is the original index of the
+   particle held in internal slot k, fluid slots first, then the walls, so the
+   fluid-first convention (fluid index < n_fluid) holds in both orders;
+2. bins every particle into its cell (counting sort, stable);
+3. counts, then fills, the neighbours of every particle within the search radius in a
+   parallel loop over particles (one row per particle, no atomics): row a lists every b
+   with |r_a - r_b| <= radius except a itself, and no wall-wall pair (fixed walls do not
+   interact). Within a row the order is fixed (neighbour cells in x-major order, then
+   the cell's members in slot order), so the list, and every sum over it, is the same
+   for any number of threads.
+
+The pair set equals the cKDTree reference's (:mod:`sphval.solver.neighbours`), both ways
+round; ``tests/solver/test_fast_backend.py`` checks it on random and lattice states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+# at most this many cells per particle (plus a constant): a particle thrown far out of the
+# tank grows the bounding box, and the cells then grow instead of their number
+MAX_CELLS_PER_PARTICLE = 4
+
+
+@njit(cache=True)
+def _cell_coords(X, n, lo, cell, ncell):
+    """Integer cell coordinates (dim, n) of internal positions X."""
+    dim = X.shape[0]
+    c = np.empty((dim, n), dtype=np.int64)
+    for d in range(dim):
+        inv = 1.0 / cell
+        top = ncell[d] - 1
+        for a in range(n):
+            k = int((X[d, a] - lo[d]) * inv)
+            c[d, a] = 0 if k < 0 else (top if k > top else k)
+    return c
+
+
+@njit(cache=True)
+def _linear(c, ncell, a):
+    dim = c.shape[0]
+    key = c[0, a]
+    for d in range(1, dim):
+        key = key * ncell[d] + c[d, a]
+    return key
+
+
+@njit(cache=True)
+def _counting_sort(keys, n_keys):
+    """Stable counting sort: (permutation, start offsets of each key (n_keys + 1))."""
+    n = keys.shape[0]
+    start = np.zeros(n_keys + 1, dtype=np.int64)
+    for a in range(n):
+        start[keys[a] + 1] += 1
+    for k in range(n_keys):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    perm = np.empty(n, dtype=np.int64)
+    for a in range(n):
+        k = keys[a]
+        perm[fill[k]] = a
+        fill[k] += 1
+    return perm, start
+
+
+@njit(cache=True)
+def fluid_order(position, n_fluid, lo, cell, ncell):
+    """Internal order: fluid sorted by cell (stable), then the walls in their own order."""
+    n = position.shape[1]
+    c = _cell_coords(position[:, :n_fluid], n_fluid, lo, cell, ncell)
+    total = 1
+    for d in range(ncell.shape[0]):
+        total *= ncell[d]
+    keys = np.empty(n_fluid, dtype=np.int64)
+    for a in range(n_fluid):
+        keys[a] = _linear(c, ncell, a)
+    perm, _ = _counting_sort(keys, total)
+    order = np.empty(n, dtype=np.int64)
+    for k in range(n_fluid):
+        order[k] = perm[k]
+    for k in range(n_fluid, n):
+        order[k] = k
+    return order
+
+
+@njit(cache=True, parallel=True)
+def gather_columns(src, order):
+    """out[:, k] = src[:, order[k]] for a (dim, N) array."""
+    dim, n = src.shape
+    out = np.empty((dim, n))
+    for k in prange(n):
+        o = order[k]
+        for d in range(dim):
+            out[d, k] = src[d, o]
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, counts):
+    dim, n = X.shape
+    for a in prange(n):
+        counts[a] = _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a,
+                              counts, 0, False)
+
+
+@njit(cache=True, parallel=True)
+def _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, row_start, nbr):
+    dim, n = X.shape
+    for a in prange(n):
+        _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, nbr,
+                  row_start[a], True)
+
+
+@njit(cache=True, inline="always")
+def _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, out, at, write):
+    """Neighbours of internal particle a within the radius; counts, or writes them at ``at``."""
+    dim = X.shape[0]
+    wall_a = a >= n_fluid
+    count = 0
+    xa0 = X[0, a]
+    xa1 = X[1, a]
+    xa2 = X[2, a] if dim == 3 else 0.0
+    c0 = cc[0, a]
+    c1 = cc[1, a]
+    c2 = cc[2, a] if dim == 3 else 0
+    n0, n1 = ncell[0], ncell[1]
+    n2 = ncell[2] if dim == 3 else 1
+    for i0 in range(max(c0 - 1, 0), min(c0 + 2, n0)):
+        for i1 in range(max(c1 - 1, 0), min(c1 + 2, n1)):
+            lo2 = max(c2 - 1, 0) if dim == 3 else 0
+            hi2 = min(c2 + 2, n2) if dim == 3 else 1
+            for i2 in range(lo2, hi2):
+                key = (i0 * n1 + i1) * n2 + i2 if dim == 3 else i0 * n1 + i1
+                for m in range(cell_start[key], cell_start[key + 1]):
+                    b = cell_items[m]
+                    if b == a or (wall_a and b >= n_fluid):
+                        continue
+                    d0 = xa0 - X[0, b]
+                    d1 = xa1 - X[1, b]
+                    r2 = d0 * d0 + d1 * d1
+                    if dim == 3:
+                        d2 = xa2 - X[2, b]
+                        r2 += d2 * d2
+                    if r2 <= radius2:
+                        if write:
+                            out[at + count] = b
+                        count += 1
+    return count
+
+
+@dataclass
+class NeighbourList:
+    """A CSR neighbour list over the internal (cell-sorted) order.
+
+    ``row_start[a]:row_start[a+1]`` are the rows' slots in ``nbr`` (internal indices);
+    ``order[k]`` is the original index of internal slot k; ``position_at_build`` (original
+    order) decides the next rebuild. ``i``/``j``: the unique pairs (i < j) in original
+    indices, sorted, as :class:`sphval.solver.neighbours.PairList` holds them (built on
+    first use: the diagnostics need them at each sample, the time step does not).
+    """
+
+    row_start: np.ndarray
+    nbr: np.ndarray
+    order: np.ndarray
+    radius: float
+    position_at_build: np.ndarray
+    n_builds: int = 1
+    _pairs: tuple | None = None
+
+    def __len__(self) -> int:
+        """Unique pairs, as ``len(PairList)`` counts them (the CSR list holds every pair
+        twice, once in each particle's row)."""
+        return len(self.i)
+
+    @property
+    def n_directed(self) -> int:
+        return int(self.row_start[-1])
+
+    def _unique(self):
+        if self._pairs is None:
+            self._pairs = unique_pairs(self.row_start, self.nbr, self.order)
+        return self._pairs
+
+    @property
+    def i(self) -> np.ndarray:
+        return self._unique()[0]
+
+    @property
+    def j(self) -> np.ndarray:
+        return self._unique()[1]
+
+
+@njit(cache=True)
+def _unique_pairs_keys(row_start, nbr, order):
+    n = row_start.shape[0] - 1
+    count = 0
+    for a in range(n):
+        oa = order[a]
+        for m in range(row_start[a], row_start[a + 1]):
+            if oa < order[nbr[m]]:
+                count += 1
+    keys = np.empty(count, dtype=np.int64)
+    k = 0
+    for a in range(n):
+        oa = order[a]
+        for m in range(row_start[a], row_start[a + 1]):
+            ob = order[nbr[m]]
+            if oa < ob:
+                keys[k] = oa * n + ob
+                k += 1
+    return keys
+
+
+def unique_pairs(row_start, nbr, order):
+    """(i, j), i < j, in original indices, sorted by (i, j): the PairList convention."""
+    n = len(row_start) - 1
+    keys = np.sort(_unique_pairs_keys(row_start, nbr, order))
+    return (np.ascontiguousarray(keys // n, dtype=np.intp),
+            np.ascontiguousarray(keys % n, dtype=np.intp))
+
+
+def grid_for(position: np.ndarray, radius: float):
+    """Lower corner, cell size (>= radius) and cells per axis covering every particle."""
+    lo = position.min(axis=1)
+    hi = position.max(axis=1)
+    n = position.shape[1]
+    cell = radius
+    span = np.maximum(hi - lo, 0.0)
+    limit = MAX_CELLS_PER_PARTICLE * n + 1024
+    while True:
+        ncell = (np.floor(span / cell) + 1).astype(np.int64)
+        if float(np.prod(ncell.astype(float))) <= limit:
+            break
+        cell *= 1.5
+    return lo.astype(float), float(cell), ncell
+
+
+def build_neighbours(position: np.ndarray, n_fluid: int, radius: float,
+                     n_builds: int = 1) -> NeighbourList:
+    """Reorder the fluid by cell and build the full CSR list within ``radius``."""
+    if position.shape[0] not in (2, 3):
+        raise ValueError("the compiled backend supports 2D and 3D only")
+    position = np.ascontiguousarray(position, dtype=float)
+    lo, cell, ncell = grid_for(position, radius)
+    order = fluid_order(position, n_fluid, lo, cell, ncell)
+    X = gather_columns(position, order)
+    n = X.shape[1]
+    cc = _cell_coords(X, n, lo, cell, ncell)
+    keys = np.empty(n, dtype=np.int64)
+    _keys_of(cc, ncell, keys)
+    cell_items, cell_start = _counting_sort(keys, int(np.prod(ncell)))
+    counts = np.empty(n, dtype=np.int64)
+    r2 = radius * radius
+    _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, r2, counts)
+    row_start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=row_start[1:])
+    nbr = np.empty(int(row_start[-1]), dtype=np.int32)
+    _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, r2, row_start, nbr)
+    return NeighbourList(row_start, nbr, order, radius, position.copy(), n_builds)
+
+
+@njit(cache=True)
+def _keys_of(cc, ncell, keys):
+    for a in range(keys.shape[0]):
+        keys[a] = _linear(cc, ncell, a)
+
+
+@njit(cache=True)
+def max_displacement2(position, position_at_build, n):
+    """max over particles of |x - x_build|^2."""
+    dim = position.shape[0]
+    best = 0.0
+    for a in range(n):
+        s = 0.0
+        for d in range(dim):
+            e = position[d, a] - position_at_build[d, a]
+            s += e * e
+        if s > best:
+            best = s
+    return best
+
+
+def needs_rebuild(pairs: NeighbourList, position: np.ndarray, skin: float) -> bool:
+    """True when some particle moved more than skin/2 since the list was built (the
+    criterion of :func:`sphval.solver.neighbours.needs_rebuild`)."""
+    return bool(max_displacement2(position, pairs.position_at_build, position.shape[1])
+                > (0.5 * skin) ** 2)

@@ -1,0 +1,350 @@
+"""The fused per-particle gather loops of the Numba backend: one pass per barrier.
+
+Each pass is a parallel loop over particles (``prange``); particle a sums the pair terms
+of :mod:`sphval.solver.fast.pairs` over its own CSR row in a fixed order, so there are no
+atomics, no races, and the result does not depend on the number of threads (tested bit
+for bit). A pass writes only particle a's entries.
+
+* :func:`density_pass` - eq. (10) plus the optional delta-SPH term, on the geometry of the
+  last force pass and the velocity the integrator passes in
+  (:func:`sphval.solver.rhs.density_rate`);
+* :func:`strain_pass` - the difference-form strain rate S, then at the same particle the
+  closure: nu_t (eq. (6)), Yoshizawa k and R/rho (eq. (5)) (:mod:`sphval.solver.turbulence`);
+* :func:`force_pass` - eqs. (11), (12), (13) (and artificial viscosity), summed into
+  eq. (14), gravity last (:func:`sphval.solver.rhs.compute_rates`).
+
+Per-particle inputs (pressure over rho^2, velocity, density, R/rho) are arrays computed
+*before* a pass, for fluid and wall particles alike: a wall model that sets the walls'
+pressure or velocity in its own pass plugs in without touching these loops.
+
+Arrays are (dim, N) in the internal (cell-sorted) order. The NumPy reference multiplies a
+uniform mass or volume after summing (``PairWeights``); these loops do the same
+(``uniform_*`` flags), so both backends differ only in the order of each particle's sum.
+"""
+
+from __future__ import annotations
+
+from math import sqrt
+
+import numpy as np
+from numba import njit, prange
+
+from .kernels import kernel_f
+from .pairs import (
+    artificial_viscosity_pair,
+    continuity_pair,
+    density_diffusion_pair,
+    laminar_viscosity_pair,
+    pressure_pair,
+    reynolds_stress_pair,
+    strain_pair_diagonal,
+    strain_pair_off_diagonal,
+)
+
+
+@njit(cache=True, parallel=True)
+def density_pass(row_start, nbr, X, U, rho, mass, uniform_mass, n_fluid, kid, kc, reach2,
+                 use_delta, two_delta_h_c, eps2, out):
+    """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid]."""
+    dim, n = X.shape
+    m0 = mass[0]
+    for a in prange(n):
+        xa0 = X[0, a]
+        xa1 = X[1, a]
+        xa2 = X[2, a] if dim == 3 else 0.0
+        ua0 = U[0, a]
+        ua1 = U[1, a]
+        ua2 = U[2, a] if dim == 3 else 0.0
+        rho_a = rho[a]
+        fluid_a = a < n_fluid
+        s = 0.0
+        for m in range(row_start[a], row_start[a + 1]):
+            b = nbr[m]
+            r0 = xa0 - X[0, b]
+            r1 = xa1 - X[1, b]
+            rr = r0 * r0
+            rr = rr + r1 * r1
+            r2c = 0.0
+            if dim == 3:
+                r2c = xa2 - X[2, b]
+                rr = rr + r2c * r2c
+            if rr >= reach2:
+                continue
+            F = kernel_f(kid, kc, sqrt(rr))
+            dot = (ua0 - U[0, b]) * r0
+            dot = dot + (ua1 - U[1, b]) * r1
+            if dim == 3:
+                dot = dot + (ua2 - U[2, b]) * r2c
+            q = continuity_pair(dot, F)
+            if use_delta:
+                mq = (m0 if uniform_mass else mass[b]) * q
+                if fluid_a and b < n_fluid:
+                    psi = density_diffusion_pair(rho_a, rho[b], two_delta_h_c, rr, F, eps2)
+                    s += mq + (mass[b] / rho[b]) * psi
+                else:
+                    s += mq
+            elif uniform_mass:
+                s += q
+            else:
+                s += mass[b] * q
+        out[a] = m0 * s if (uniform_mass and not use_delta) else s
+
+
+@njit(cache=True, parallel=True)
+def strain_pass(row_start, nbr, X, U, rho, mass, uniform_volume, n_fluid, kid, kc, reach2,
+                l2, ci_l2, R_over_rho, nu_t):
+    """Strain rate S_kl = -sum_b V_b (U_ab)_(k (r_ab)_l) F at every fluid particle, then
+    nu_t = l^2 sqrt(2 S:S) (eq. (6)), k = C_I l^2 2 S:S (Yoshizawa), R = 2 nu_t S - 2/3 k I
+    (eq. (5)), stored as R/rho (components (0,0), (0,1), [(0,2)], (1,1), [(1,2), (2,2)]).
+    Wall rows are left as they are (zero: R is carried by fluid particles only)."""
+    dim, n = X.shape
+    v0 = mass[0] / rho[0]
+    for a in prange(n_fluid):
+        xa0 = X[0, a]
+        xa1 = X[1, a]
+        xa2 = X[2, a] if dim == 3 else 0.0
+        ua0 = U[0, a]
+        ua1 = U[1, a]
+        ua2 = U[2, a] if dim == 3 else 0.0
+        s00 = 0.0
+        s01 = 0.0
+        s02 = 0.0
+        s11 = 0.0
+        s12 = 0.0
+        s22 = 0.0
+        for m in range(row_start[a], row_start[a + 1]):
+            b = nbr[m]
+            r0 = xa0 - X[0, b]
+            r1 = xa1 - X[1, b]
+            rr = r0 * r0
+            rr = rr + r1 * r1
+            r2c = 0.0
+            if dim == 3:
+                r2c = xa2 - X[2, b]
+                rr = rr + r2c * r2c
+            if rr >= reach2:
+                continue
+            F = kernel_f(kid, kc, sqrt(rr))
+            u0 = ua0 - U[0, b]
+            u1 = ua1 - U[1, b]
+            w = 1.0 if uniform_volume else mass[b] / rho[b]
+            if dim == 2:
+                q00 = strain_pair_diagonal(u0, r0, F)
+                q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
+                q11 = strain_pair_diagonal(u1, r1, F)
+                if uniform_volume:
+                    s00 += q00
+                    s01 += q01
+                    s11 += q11
+                else:
+                    s00 += w * q00
+                    s01 += w * q01
+                    s11 += w * q11
+            else:
+                u2 = ua2 - U[2, b]
+                q00 = strain_pair_diagonal(u0, r0, F)
+                q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
+                q02 = strain_pair_off_diagonal(u0, r2c, u2, r0, F)
+                q11 = strain_pair_diagonal(u1, r1, F)
+                q12 = strain_pair_off_diagonal(u1, r2c, u2, r1, F)
+                q22 = strain_pair_diagonal(u2, r2c, F)
+                if uniform_volume:
+                    s00 += q00
+                    s01 += q01
+                    s02 += q02
+                    s11 += q11
+                    s12 += q12
+                    s22 += q22
+                else:
+                    s00 += w * q00
+                    s01 += w * q01
+                    s02 += w * q02
+                    s11 += w * q11
+                    s12 += w * q12
+                    s22 += w * q22
+        if uniform_volume:
+            s00 = -(v0 * s00)
+            s01 = -(v0 * s01)
+            s02 = -(v0 * s02)
+            s11 = -(v0 * s11)
+            s12 = -(v0 * s12)
+            s22 = -(v0 * s22)
+        else:
+            s00 = -s00
+            s01 = -s01
+            s02 = -s02
+            s11 = -s11
+            s12 = -s12
+            s22 = -s22
+        # 2 S:S, components in the order of turbulence.tensor_components
+        S2 = 0.0
+        if dim == 2:
+            S2 += 2.0 * s00 * s00
+            S2 += 4.0 * s01 * s01
+            S2 += 2.0 * s11 * s11
+        else:
+            S2 += 2.0 * s00 * s00
+            S2 += 4.0 * s01 * s01
+            S2 += 4.0 * s02 * s02
+            S2 += 2.0 * s11 * s11
+            S2 += 4.0 * s12 * s12
+            S2 += 2.0 * s22 * s22
+        nut = l2 * sqrt(S2)
+        k = ci_l2 * S2
+        rho_a = rho[a]
+        nu_t[a] = nut
+        if dim == 2:
+            R_over_rho[0, a] = (2.0 * nut * s00 - (2.0 / 3.0) * k) / rho_a
+            R_over_rho[1, a] = (2.0 * nut * s01 - 0.0) / rho_a
+            R_over_rho[2, a] = (2.0 * nut * s11 - (2.0 / 3.0) * k) / rho_a
+        else:
+            R_over_rho[0, a] = (2.0 * nut * s00 - (2.0 / 3.0) * k) / rho_a
+            R_over_rho[1, a] = (2.0 * nut * s01 - 0.0) / rho_a
+            R_over_rho[2, a] = (2.0 * nut * s02 - 0.0) / rho_a
+            R_over_rho[3, a] = (2.0 * nut * s11 - (2.0 / 3.0) * k) / rho_a
+            R_over_rho[4, a] = (2.0 * nut * s12 - 0.0) / rho_a
+            R_over_rho[5, a] = (2.0 * nut * s22 - (2.0 / 3.0) * k) / rho_a
+
+
+@njit(cache=True, parallel=True)
+def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, kc, reach2,
+               eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity, A):
+    """dU_a/dt = sum_b m_b [eq. (11) + eq. (12) + eq. (13) (+ artificial viscosity)] - g,
+    eq. (14), for every particle (walls too: their sum is the force the fluid exerts on
+    them, which gives the force on an obstacle)."""
+    dim, n = X.shape
+    m0 = mass[0]
+    for a in prange(n):
+        xa0 = X[0, a]
+        xa1 = X[1, a]
+        xa2 = X[2, a] if dim == 3 else 0.0
+        ua0 = U[0, a]
+        ua1 = U[1, a]
+        ua2 = U[2, a] if dim == 3 else 0.0
+        rho_a = rho[a]
+        pa = p_over_rho2[a]
+        acc0 = 0.0
+        acc1 = 0.0
+        acc2 = 0.0
+        for m in range(row_start[a], row_start[a + 1]):
+            b = nbr[m]
+            r0 = xa0 - X[0, b]
+            r1 = xa1 - X[1, b]
+            rr = r0 * r0
+            rr = rr + r1 * r1
+            r2c = 0.0
+            if dim == 3:
+                r2c = xa2 - X[2, b]
+                rr = rr + r2c * r2c
+            if rr >= reach2:
+                continue
+            F = kernel_f(kid, kc, sqrt(rr))
+            u0 = ua0 - U[0, b]
+            u1 = ua1 - U[1, b]
+            u2 = ua2 - U[2, b] if dim == 3 else 0.0
+            rho_b = rho[b]
+            radial = pressure_pair(pa, p_over_rho2[b], F)
+            if use_av:
+                dot = u0 * r0
+                dot = dot + u1 * r1
+                if dim == 3:
+                    dot = dot + u2 * r2c
+                radial = radial + artificial_viscosity_pair(dot, rho_a, rho_b, alpha_c_h, rr,
+                                                            F, eps2)
+            visc = laminar_viscosity_pair(rho_a, rho_b, eight_mu, rr, F, eps2)
+            q0 = radial * r0 + visc * u0
+            q1 = radial * r1 + visc * u1
+            q2 = radial * r2c + visc * u2 if dim == 3 else 0.0
+            if use_turb:
+                if dim == 2:
+                    R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
+                    R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
+                    R11 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
+                    t0 = R00 * r0
+                    t0 = t0 + R01 * r1
+                    t1 = R01 * r0
+                    t1 = t1 + R11 * r1
+                    q0 = q0 + t0
+                    q1 = q1 + t1
+                else:
+                    R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
+                    R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
+                    R02 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
+                    R11 = reynolds_stress_pair(R_over_rho[3, a], R_over_rho[3, b], F)
+                    R12 = reynolds_stress_pair(R_over_rho[4, a], R_over_rho[4, b], F)
+                    R22 = reynolds_stress_pair(R_over_rho[5, a], R_over_rho[5, b], F)
+                    # the accumulation order of turbulence.reynolds_stress_pair
+                    t0 = R00 * r0
+                    t0 = t0 + R01 * r1
+                    t1 = R01 * r0
+                    t0 = t0 + R02 * r2c
+                    t2 = R02 * r0
+                    t1 = t1 + R11 * r1
+                    t1 = t1 + R12 * r2c
+                    t2 = t2 + R12 * r1
+                    t2 = t2 + R22 * r2c
+                    q0 = q0 + t0
+                    q1 = q1 + t1
+                    q2 = q2 + t2
+            if uniform_mass:
+                acc0 += q0
+                acc1 += q1
+                acc2 += q2
+            else:
+                mb = mass[b]
+                acc0 += mb * q0
+                acc1 += mb * q1
+                acc2 += mb * q2
+        if uniform_mass:
+            acc0 = m0 * acc0
+            acc1 = m0 * acc1
+            acc2 = m0 * acc2
+        A[0, a] = acc0
+        if dim == 2:
+            A[1, a] = acc1 - gravity
+        else:
+            A[1, a] = acc1
+            A[2, a] = acc2 - gravity
+
+
+@njit(cache=True, parallel=True)
+def gather_state(position, velocity, density, order, X, U, rho):
+    """Internal-order copies of the state: X[:, k] = position[:, order[k]], etc."""
+    dim, n = position.shape
+    for k in prange(n):
+        o = order[k]
+        for d in range(dim):
+            X[d, k] = position[d, o]
+            U[d, k] = velocity[d, o]
+        rho[k] = density[o]
+
+
+@njit(cache=True, parallel=True)
+def gather_vector(src, order, out):
+    dim, n = src.shape
+    for k in prange(n):
+        o = order[k]
+        for d in range(dim):
+            out[d, k] = src[d, o]
+
+
+@njit(cache=True, parallel=True)
+def gather_scalar(src, order, out):
+    for k in prange(src.shape[0]):
+        out[k] = src[order[k]]
+
+
+@njit(cache=True, parallel=True)
+def scatter_vector(src, order, out):
+    """out[:, order[k]] = src[:, k] (back to the original order)."""
+    dim, n = src.shape
+    for k in prange(n):
+        o = order[k]
+        for d in range(dim):
+            out[d, o] = src[d, k]
+
+
+@njit(cache=True, parallel=True)
+def scatter_scalar(src, order, out):
+    for k in prange(src.shape[0]):
+        out[order[k]] = src[k]
