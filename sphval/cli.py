@@ -35,8 +35,10 @@ def cmd_run(args) -> int:
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
     from .io.runner import run_to_directory
+    from .solver.execution import Execution
 
-    meta = run_to_directory(cfg, out, progress=None)
+    execution = Execution.from_env(args.backend, args.threads)
+    meta = run_to_directory(cfg, out, progress=None, execution=execution)
     print(f"{cfg.case}: {meta['status']} - {meta['n_fluid']} fluid + {meta['n_wall']} wall particles, "
           f"{meta['n_steps']} steps in {meta['wall_time_s']:.1f} s "
           f"({meta['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s) -> {out}")
@@ -96,20 +98,27 @@ def cmd_compare(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .harness.bench import DEFAULT_CASES, bench_case
+    from .harness.bench import DEFAULT_CASES, bench_compare, combinations, format_rows
+    from .solver.execution import Execution
 
     cases = DEFAULT_CASES if not args.dx else [(args.case, dx) for dx in args.dx]
     overrides = parse_set(args.set)
     resolve(args.case if args.dx else DEFAULT_CASES[0][0], overrides)  # validate early
+    if args.steps < 1 or args.repeat < 1:
+        raise UsageError("--steps and --repeat must be >= 1")
+    backends = [args.backend] if args.backend else None
+    threads = [args.threads] if args.threads is not None else None
+    executions = combinations(backends, threads)
+    for ex in executions:
+        Execution(ex.backend, ex.threads)  # bad values fail before anything runs
     for case, dx in cases:
-        row = bench_case(case, dx, steps=args.steps, overrides=overrides)
+        rows = bench_compare(case, dx, steps=args.steps, overrides=overrides,
+                             executions=executions, repeat=args.repeat, isolate=args.isolate)
         if args.json:
-            print(json.dumps(row), flush=True)
+            for row in rows:
+                print(json.dumps(row), flush=True)
         else:
-            print(f"{row['case']} dx={row['dx']:g} m: {row['n_particles']} particles, "
-                  f"{row['step_time_ms']:.1f} ms/step, "
-                  f"{row['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s, "
-                  f"peak RSS {row['peak_rss_mb']:.0f} MB", flush=True)
+            print(format_rows(rows, args.isolate), flush=True)
     return 0
 
 
@@ -126,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="any configuration field (repeatable)")
     r.add_argument("--out", required=True, help="output directory")
+    _execution_options(r)
     r.set_defaults(func=cmd_run)
 
     ls = sub.add_parser("list", help="cases, kernels, models, estimators and configuration keys")
@@ -142,10 +152,24 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, default=50)
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--json", action="store_true", help="one JSON object per line")
+    b.add_argument("--repeat", type=int, default=3,
+                   help="interleaved repeats per combination; medians are reported (default 3)")
+    b.add_argument("--isolate", action="store_true",
+                   help="each run in its own process (its own peak RSS and JIT load time)")
+    b.add_argument("--backend", choices=("numba", "numpy"), default=None,
+                   help="only this backend (default: both, side by side)")
+    b.add_argument("--threads", type=int, default=None,
+                   help="only this thread count for numba (default: 1 and all cores; 0 = all)")
     b.set_defaults(func=cmd_bench)
 
     _add_harness_commands(sub)
     return p
+
+
+def _execution_options(parser) -> None:
+    from .harness.cli import add_execution_options
+
+    add_execution_options(parser)
 
 
 def _add_harness_commands(sub) -> None:

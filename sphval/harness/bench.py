@@ -1,17 +1,28 @@
-"""Throughput benchmark: full time steps of a case, in particle-steps per second.
+"""Throughput benchmark: full time steps of a case, in particle-steps per second, for
+both backends and several thread counts side by side.
 
 particle-steps/s = (fluid + wall particles) x steps / wall seconds, the figure compiled
-codes quote. Peak memory is the process's peak resident set size (``resource``), read after
-each case; cases run smallest first so each peak belongs to the case just run.
+codes quote. Steps include pair rebuilds; the set-up, the first force evaluation and the
+JIT compilation (or loading it from the disk cache) are not in it - the compile time is
+reported on its own (``jit_s``). Combinations are run interleaved (A, B, C, A, B, C, ...)
+and medians reported, because the reference machine is shared.
+
+Peak memory is the process's peak resident set size (``resource``); with several
+combinations in one process it is the largest so far, so ``isolate=True`` (``--isolate``)
+runs each in its own process and gives each its own peak.
 """
 
 from __future__ import annotations
 
+import json
 import resource
+import statistics
+import subprocess
 import sys
 import time
 
 from ..solver.config import resolve
+from ..solver.execution import Execution, available_cores
 from ..solver.simulation import simulate
 
 DEFAULT_CASES = (("dry-bed-1", 0.0025), ("dry-bed-1", 0.001))
@@ -22,13 +33,15 @@ def peak_rss_mb() -> float:
     return rss / 1024.0 if sys.platform != "darwin" else rss / 2**20
 
 
-def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = None) -> dict:
+def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = None,
+               execution: Execution | None = None) -> dict:
     """Time ``steps`` full steps (after the set-up and first force evaluation)."""
     values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
     values.update(overrides or {})
     cfg = resolve(case, values)
+    execution = execution or Execution.from_env()
     t0 = time.perf_counter()
-    result = simulate(cfg, max_steps=steps)
+    result = simulate(cfg, max_steps=steps, execution=execution)
     total = time.perf_counter() - t0
     n = result.n_fluid + result.n_wall
     return {
@@ -38,6 +51,8 @@ def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = N
         "kernel": cfg.kernel,
         "turbulence": cfg.turbulence,
         "density_diffusion": cfg.density_diffusion,
+        "backend": result.execution["backend"],
+        "threads": result.execution["threads"],
         "n_fluid": result.n_fluid,
         "n_wall": result.n_wall,
         "n_particles": n,
@@ -45,6 +60,83 @@ def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = N
         "pair_builds": result.n_pair_builds,
         "step_time_ms": 1e3 * result.wall_time_s / max(result.n_steps, 1),
         "particle_steps_per_s": result.particle_steps_per_s,
-        "setup_s": total - result.wall_time_s,
+        "jit_s": result.execution.get("jit_s", 0.0),
+        "setup_s": total - result.wall_time_s - result.execution.get("jit_s", 0.0),
         "peak_rss_mb": peak_rss_mb(),
     }
+
+
+def combinations(backends=None, threads=None) -> list[Execution]:
+    """numpy (1 thread) and numba on 1 and all cores, unless narrowed."""
+    backends = backends or ["numpy", "numba"]
+    cores = available_cores()
+    out = []
+    for b in backends:
+        if b == "numpy":
+            out.append(Execution("numpy", 1))
+            continue
+        for t in (threads or sorted({1, cores})):
+            out.append(Execution("numba", t))
+    return out
+
+
+def _isolated(case, dx, steps, overrides, ex: Execution) -> dict:
+    cmd = [sys.executable, "-m", "sphval", "bench", "--case", case, "--dx", repr(dx),
+           "--steps", str(steps), "--repeat", "1", "--json", "--backend", ex.backend,
+           "--threads", str(ex.threads)]
+    for k, v in (overrides or {}).items():
+        cmd += ["--set", f"{k}={v}"]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def bench_compare(case: str, dx: float, steps: int = 50, overrides: dict | None = None,
+                  executions: list[Execution] | None = None, repeat: int = 3,
+                  isolate: bool = False) -> list[dict]:
+    """One row per execution: medians over ``repeat`` interleaved runs, with every run's
+    rate in ``particle_steps_per_s_all``."""
+    executions = executions or combinations()
+    runs: dict[int, list[dict]] = {k: [] for k in range(len(executions))}
+    for _ in range(max(repeat, 1)):
+        for k, ex in enumerate(executions):
+            row = (_isolated(case, dx, steps, overrides, ex) if isolate
+                   else bench_case(case, dx, steps, overrides, ex))
+            runs[k].append(row)
+    rows = []
+    for k, ex in enumerate(executions):
+        rs = runs[k]
+        row = dict(rs[-1])
+        for key in ("step_time_ms", "particle_steps_per_s", "setup_s"):
+            row[key] = statistics.median(r[key] for r in rs)
+        row["jit_s"] = max(r["jit_s"] for r in rs)
+        row["peak_rss_mb"] = max(r["peak_rss_mb"] for r in rs)
+        row["repeat"] = len(rs)
+        row["particle_steps_per_s_all"] = [r["particle_steps_per_s"] for r in rs]
+        rows.append(row)
+    base = {(r["backend"], r["threads"]): r["particle_steps_per_s"] for r in rows}
+    ref = base.get(("numpy", 1))
+    one = base.get(("numba", 1))
+    for r in rows:
+        r["ratio_vs_numpy"] = r["particle_steps_per_s"] / ref if ref else None
+        r["ratio_vs_1_thread"] = (r["particle_steps_per_s"] / one
+                                  if one and r["backend"] == "numba" else None)
+    return rows
+
+
+def format_rows(rows: list[dict], isolate: bool) -> str:
+    r0 = rows[0]
+    lines = [f"{r0['case']} dx={r0['dx']:g} m: {r0['n_particles']} particles "
+             f"({r0['n_fluid']} fluid), {r0['steps']} steps, {r0['pair_builds']} pair builds; "
+             f"medians of {r0['repeat']} interleaved runs",
+             f"  {'backend':<8}{'threads':>7}{'ms/step':>10}{'M p-st/s':>10}"
+             f"{'x numpy':>9}{'x 1 thread':>11}{'peak RSS MB':>13}{'JIT s':>7}"]
+    for r in rows:
+        vs_np = f"{r['ratio_vs_numpy']:.2f}" if r["ratio_vs_numpy"] else "-"
+        vs_1 = f"{r['ratio_vs_1_thread']:.2f}" if r["ratio_vs_1_thread"] else "-"
+        rss = f"{r['peak_rss_mb']:.0f}" + ("" if isolate else "*")
+        lines.append(f"  {r['backend']:<8}{r['threads']:>7}{r['step_time_ms']:>10.2f}"
+                     f"{r['particle_steps_per_s'] / 1e6:>10.2f}{vs_np:>9}{vs_1:>11}{rss:>13}"
+                     f"{r['jit_s']:>7.1f}")
+    if not isolate:
+        lines.append("  * peak RSS of the process so far (use --isolate for each run's own)")
+    return "\n".join(lines)

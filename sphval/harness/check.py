@@ -138,12 +138,13 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
 
 
 def run_check(name: str, results="results", jobs: int | None = None,
-              progress: bool | None = None) -> int:
+              progress: bool | None = None, backend: str | None = None,
+              threads: int | None = None) -> int:
     from .experiments import load_experiment
     from .sweep import run_sweep
 
     exp = load_experiment(name)  # validates the [check] table too
-    run_sweep(exp, results, jobs=jobs, progress=progress)
+    run_sweep(exp, results, jobs=jobs, progress=progress, backend=backend, threads=threads)
     passed, text = evaluate(exp, results)
     print(text)
     return 0 if passed else 1

@@ -57,7 +57,7 @@ def cmd_sweep(args) -> int:
 
             raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
     counts = run_sweep(exp, args.results, jobs=jobs, scheduler=args.scheduler, force=args.force,
-                       retry_failed=args.retry_failed)
+                       retry_failed=args.retry_failed, backend=args.backend, threads=args.threads)
     print(f"sweep {exp.name}: {len(exp.runs)} runs - {counts['cached']} cached, "
           f"{counts['completed']} completed, {counts['failed']} failed -> "
           f"{Path(args.results) / 'index.csv'}")
@@ -75,7 +75,8 @@ def cmd_sweep(args) -> int:
 def cmd_check(args) -> int:
     from .check import run_check
 
-    return run_check(args.experiment, args.results, jobs=args.jobs)
+    return run_check(args.experiment, args.results, jobs=args.jobs, backend=args.backend,
+                     threads=args.threads)
 
 
 def cmd_report(args) -> int:
@@ -89,6 +90,28 @@ def cmd_report(args) -> int:
     path = build_report(args.experiment, args.results, _report_out(args.out))
     print(path)
     return 0
+
+
+def add_execution_options(parser) -> None:
+    """--backend and --threads: how runs execute (not physics: not in the cache key)."""
+    parser.add_argument("--backend", choices=("numba", "numpy"), default=None,
+                        help="numba (compiled, parallel; default) or numpy (the readable "
+                             "reference); default: $SPHVAL_BACKEND or numba")
+    parser.add_argument("--threads", type=_non_negative_int, default=None,
+                        help="threads per run (numba; 0 = all cores); default: $SPHVAL_THREADS, "
+                             "or the cores divided among the sweep's jobs")
+
+
+def _non_negative_int(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
 
 
 def add_commands(subparsers) -> None:
@@ -105,12 +128,14 @@ def add_commands(subparsers) -> None:
     s.add_argument("--force", action="store_true", help="rerun every run, cached or not")
     s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed")
     s.add_argument("--no-report", action="store_true", help="do not build the report at the end")
+    add_execution_options(s)
     s.set_defaults(func=cmd_sweep)
 
     c = subparsers.add_parser("check", help="run (or reuse) an experiment and apply its pass/fail gate")
     c.add_argument("experiment", metavar="NAME", help="experiment with a [check] table, e.g. ci")
     c.add_argument("--results", default=DEFAULT_RESULTS)
     c.add_argument("--jobs", type=_positive_int, default=None)
+    add_execution_options(c)
     c.set_defaults(func=cmd_check)
 
     r = subparsers.add_parser("report", help="build the report of a swept experiment")

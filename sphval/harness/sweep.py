@@ -23,6 +23,7 @@ import numpy as np
 
 from .cache import COMPLETED, FAILED, PENDING, ResultStore
 from ..solver.config import ConfigError, SimConfig, from_dict
+from ..solver.execution import Execution, available_cores
 from .experiments import Experiment, RunSpec
 
 # Measured throughput, particle-steps per second on one core of the reference machine
@@ -130,8 +131,11 @@ def _terminate_workers(pool) -> None:
         proc.terminate()
 
 
-def simulate_run(cfg_dict: dict, label: str) -> dict:
+def simulate_run(cfg_dict: dict, label: str, execution: dict | None = None) -> dict:
     """Simulate one configuration; return status and every file of its run directory.
+
+    ``execution``: backend and threads (:class:`~sphval.solver.execution.Execution` as a
+    dict; None: the worker's environment). It is recorded in meta.json, not in the key.
 
     Never raises for a solver problem: an exception is returned as a failed run with its
     traceback in ``error.txt``.
@@ -145,7 +149,8 @@ def simulate_run(cfg_dict: dict, label: str) -> dict:
         status, reason, meta = FAILED, None, {}
         try:
             cfg = from_dict(cfg_dict)
-            meta = run_to_directory(cfg, out, progress=False, label=label)
+            meta = run_to_directory(cfg, out, progress=False, label=label,
+                                    execution=Execution.from_dict(execution))
             status = COMPLETED if meta.get("status") == "completed" else FAILED
             reason = meta.get("reason")
             if status == FAILED and not reason:
@@ -321,10 +326,26 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
     return result["status"]
 
 
+def job_execution(jobs: int, backend: str | None = None, threads: int | None = None,
+                  cores: int | None = None) -> Execution:
+    """The execution of each of ``jobs`` local jobs: ``threads`` if given, else
+    max(1, cores // jobs), so that jobs x threads never oversubscribes the machine."""
+    cores = cores or available_cores()
+    base = Execution.from_env(backend=backend, threads=threads)
+    if threads is None:
+        base = Execution(base.backend, max(1, cores // max(jobs, 1)))
+    return base
+
+
 def run_sweep(experiment: Experiment, results="results", jobs: int | None = None,
               scheduler: str | None = None, force: bool = False, retry_failed: bool = False,
-              progress: bool | None = None, log=None) -> dict:
-    """Run every run of ``experiment`` that is not cached; returns counts per outcome."""
+              progress: bool | None = None, log=None, backend: str | None = None,
+              threads: int | None = None) -> dict:
+    """Run every run of ``experiment`` that is not cached; returns counts per outcome.
+
+    ``backend``/``threads``: the execution of every run (default: the environment, and
+    the cores divided among the local jobs; on a Dask cluster each worker's own cores).
+    """
     store = ResultStore(results)
     jobs = jobs or os.cpu_count() or 1
     planned = plan(experiment, store, force=force, retry_failed=retry_failed)
@@ -345,9 +366,15 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
 
     prog = SweepProgress(experiment.name, todo, jobs if not scheduler else len(todo),
                          enabled=progress)
+    local_jobs = min(jobs, len(todo)) if not scheduler else 1
+    if scheduler:
+        ex = None if backend is None and threads is None else \
+            {"backend": Execution.from_env(backend=backend).backend, "threads": threads or 0}
+    else:
+        ex = job_execution(local_jobs, backend, threads).to_dict()
     try:
         if client is not None:
-            submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label,  # noqa: E731
+            submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label, ex,  # noqa: E731
                                              key=f"sphval-{p.run.key}-{os.getpid()}", pure=False)
         elif jobs > 1 and len(todo) > 1:
             import multiprocessing as mp
@@ -356,14 +383,14 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
             pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)),
                                        mp_context=mp.get_context("spawn"),
                                        initializer=_exit_when_orphaned)
-            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
+            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label, ex)  # noqa: E731
         else:
             submit = None  # in-process, one at a time
 
         if submit is None:
             for p in todo:
                 prog.update(force=True)
-                status = _finish(store, experiment, p, simulate_run(p.run.cfg.to_dict(), p.run.label))
+                status = _finish(store, experiment, p, simulate_run(p.run.cfg.to_dict(), p.run.label, ex))
                 counts[status] += 1
                 prog.finished(p, status)
                 if log:

@@ -18,6 +18,7 @@ import scipy
 from .. import __version__
 from .atomic import write_atomic, write_text_atomic
 from ..solver.config import SimConfig
+from ..solver.execution import Execution
 from ..solver.simulation import Progress, SimulationResult, simulate
 
 
@@ -112,13 +113,15 @@ def result_meta(result: SimulationResult) -> dict:
         "reason": result.reason,
         "front_estimator": result.config.front_estimator,
         "max_escaped": int(max((r["escaped"] for r in result.rows), default=0)),
+        # how it ran, not what it computed (not in config.json, not in the cache key)
+        "execution": result.execution,
         "total_reflections": int(result.rows[-1]["reflections"]) if result.rows else 0,
     })
     return meta
 
 
 def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
-                     label: str | None = None) -> dict:
+                     label: str | None = None, execution: Execution | None = None) -> dict:
     """Simulate ``cfg`` and write its run directory; returns meta.json's content.
 
     The configuration is written first (so a crashed run can be traced), the time series
@@ -138,7 +141,7 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
             vtk_times[index] = float(state.t)
 
     prog = Progress(cfg.t_end, label or cfg.case, enabled=progress)
-    result = simulate(cfg, on_snapshot=on_snapshot, progress=prog)
+    result = simulate(cfg, on_snapshot=on_snapshot, progress=prog, execution=execution)
     if vtk_times:
         write_pvd(snaps, vtk_times)
     frame = pd.DataFrame(result.rows)
