@@ -39,6 +39,7 @@ class FastRates:
     pairs: NeighbourList
     X: np.ndarray  # (dim, N) internal-order positions of this pass
     rho: np.ndarray  # (N,) internal-order density of this pass
+    generation: int = 0  # which evaluation of pairs.F this pass left (see density_rate)
 
 
 def _set_threads(n: int) -> int:
@@ -117,14 +118,19 @@ class NumbaBackend:
         pr2 = np.empty(n)
         R.gather_scalar(p_over_rho2, order, pr2)
         mass = self._mass_of(pairs)
+        F = pairs.F_buffer()
+        pairs.F_generation += 1
         nu_t_max = 0.0
         if self.use_turb:
             Rr = np.zeros((self.ncomp, n))
             nu_t = np.zeros(n)
             volume = self.mass / density
             uniform_volume = bool(np.all(volume == volume.flat[0]))
-            R.strain_pass(pairs.row_start, pairs.nbr, X, U, rho, mass, uniform_volume, nf,
-                          self.kid, self.kc, self.reach2, self.l2, self.ci_l2, Rr, nu_t)
+            vol = np.empty(n)
+            R.gather_scalar(volume, order, vol)
+            R.strain_pass(pairs.row_start, pairs.nbr, X, U, rho, vol, uniform_volume, nf,
+                          self.kid, self.kc, self.reach2, self.l2, self.ci_l2, Rr, nu_t,
+                          F, False, True)
             nu_t_max = float(nu_t[:nf].max(initial=0.0))
         else:
             Rr = np.zeros((1, 1))
@@ -132,10 +138,11 @@ class NumbaBackend:
         R.force_pass(pairs.row_start, pairs.nbr, X, U, rho, pr2, mass, self.uniform_mass,
                      self.kid, self.kc, self.reach2, self.eight_mu, self.eps2,
                      cfg.artificial_viscosity > 0.0, self.alpha_c_h, self.use_turb, Rr,
-                     cfg.gravity, A)
+                     cfg.gravity, A, F, self.use_turb, not self.use_turb)
         acc = np.empty((dim, n))
         R.scatter_vector(A, order, acc)
-        return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho)
+        return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho,
+                         pairs.F_generation)
 
     def density_rate(self, rates: FastRates, velocity) -> np.ndarray:
         """eq. (10) [+ delta-SPH] on the geometry and density of ``rates``' pass."""
@@ -144,10 +151,14 @@ class NumbaBackend:
         U = np.empty((dim, n))
         R.gather_vector(np.ascontiguousarray(velocity), pairs.order, U)
         out_internal = np.empty(n)
-        R.density_pass(pairs.row_start, pairs.nbr, rates.X, U, rates.rho, self._mass_of(pairs),
+        mass = self._mass_of(pairs)
+        # F of this geometry is still in the list's buffer unless another force pass on
+        # the same list has overwritten it since (then it is evaluated again)
+        fresh = rates.generation == pairs.F_generation
+        R.density_pass(pairs.row_start, pairs.nbr, rates.X, U, rates.rho, mass, mass / rates.rho,
                        self.uniform_mass, self.nf, self.kid, self.kc, self.reach2,
                        self.cfg.density_diffusion == "delta-sph", self.two_delta_h_c, self.eps2,
-                       out_internal)
+                       out_internal, pairs.F_buffer(), fresh, False)
         out = np.empty(n)
         R.scatter_scalar(out_internal, pairs.order, out)
         return out

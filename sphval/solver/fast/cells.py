@@ -177,6 +177,13 @@ class NeighbourList:
     position_at_build: np.ndarray
     n_builds: int = 1
     _pairs: tuple | None = None
+    _F: np.ndarray | None = None  # F_ab per slot of nbr, written by the rate passes
+    F_generation: int = 0  # bumped by every force evaluation that rewrites _F
+
+    def F_buffer(self) -> np.ndarray:
+        if self._F is None:
+            self._F = np.empty(len(self.nbr))
+        return self._F
 
     def __len__(self) -> int:
         """Unique pairs, as ``len(PairList)`` counts them (the CSR list holds every pair

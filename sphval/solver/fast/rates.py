@@ -13,6 +13,11 @@ for bit). A pass writes only particle a's entries.
 * :func:`force_pass` - eqs. (11), (12), (13) (and artificial viscosity), summed into
   eq. (14), gravity last (:func:`sphval.solver.rhs.compute_rates`).
 
+The kernel factor F_ab is evaluated once per step, by the first pass on a geometry (strain,
+or force without turbulence), stored per CSR slot (``F_pairs``) and read by the other
+passes on the same positions - the force pass and the next step's density pass - as the
+NumPy reference reuses its PairGeometry. ``have_F``/``store_F`` say which a pass does.
+
 Per-particle inputs (pressure over rho^2, velocity, density, R/rho) are arrays computed
 *before* a pass, for fluid and wall particles alike: a wall model that sets the walls'
 pressure or velocity in its own pass plugs in without touching these loops.
@@ -29,7 +34,7 @@ from math import sqrt
 import numpy as np
 from numba import njit, prange
 
-from .kernels import kernel_f
+from .kernels import WENDLAND_C2, kernel_f
 from .pairs import (
     artificial_viscosity_pair,
     continuity_pair,
@@ -42,9 +47,20 @@ from .pairs import (
 )
 
 
+@njit(cache=True, inline="always")
+def pair_F(kid, kc, rr, reach2):
+    """F_ab of eq. (8) for a pair at squared distance rr, exactly 0 outside the support
+    (there every pair term, which carries F as a factor, adds an exact zero: the pair
+    counts as the NumPy reference's dropped skin pair). Wendland C2 is zero beyond 2h by
+    its formula, so it needs no test."""
+    if kid != WENDLAND_C2 and rr >= reach2:
+        return 0.0
+    return kernel_f(kid, kc, sqrt(rr))
+
+
 @njit(cache=True, parallel=True)
-def density_pass(row_start, nbr, X, U, rho, mass, uniform_mass, n_fluid, kid, kc, reach2,
-                 use_delta, two_delta_h_c, eps2, out):
+def density_pass(row_start, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid, kc,
+                 reach2, use_delta, two_delta_h_c, eps2, out, F_pairs, have_F, store_F):
     """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid]."""
     dim, n = X.shape
     m0 = mass[0]
@@ -68,9 +84,12 @@ def density_pass(row_start, nbr, X, U, rho, mass, uniform_mass, n_fluid, kid, kc
             if dim == 3:
                 r2c = xa2 - X[2, b]
                 rr = rr + r2c * r2c
-            if rr >= reach2:
-                continue
-            F = kernel_f(kid, kc, sqrt(rr))
+            if have_F:
+                F = F_pairs[m]
+            else:
+                F = pair_F(kid, kc, rr, reach2)
+                if store_F:
+                    F_pairs[m] = F
             dot = (ua0 - U[0, b]) * r0
             dot = dot + (ua1 - U[1, b]) * r1
             if dim == 3:
@@ -80,7 +99,7 @@ def density_pass(row_start, nbr, X, U, rho, mass, uniform_mass, n_fluid, kid, kc
                 mq = (m0 if uniform_mass else mass[b]) * q
                 if fluid_a and b < n_fluid:
                     psi = density_diffusion_pair(rho_a, rho[b], two_delta_h_c, rr, F, eps2)
-                    s += mq + (mass[b] / rho[b]) * psi
+                    s += mq + volume[b] * psi
                 else:
                     s += mq
             elif uniform_mass:
@@ -91,14 +110,26 @@ def density_pass(row_start, nbr, X, U, rho, mass, uniform_mass, n_fluid, kid, kc
 
 
 @njit(cache=True, parallel=True)
-def strain_pass(row_start, nbr, X, U, rho, mass, uniform_volume, n_fluid, kid, kc, reach2,
-                l2, ci_l2, R_over_rho, nu_t):
+def strain_pass(row_start, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid, kc, reach2,
+                l2, ci_l2, R_over_rho, nu_t, F_pairs, have_F, store_F):
     """Strain rate S_kl = -sum_b V_b (U_ab)_(k (r_ab)_l) F at every fluid particle, then
     nu_t = l^2 sqrt(2 S:S) (eq. (6)), k = C_I l^2 2 S:S (Yoshizawa), R = 2 nu_t S - 2/3 k I
     (eq. (5)), stored as R/rho (components (0,0), (0,1), [(0,2)], (1,1), [(1,2), (2,2)]).
     Wall rows are left as they are (zero: R is carried by fluid particles only)."""
     dim, n = X.shape
-    v0 = mass[0] / rho[0]
+    v0 = volume[0]
+    if store_F and not have_F:  # the F of the wall rows, which hold no strain rate
+        for a in prange(n_fluid, n):
+            for m in range(row_start[a], row_start[a + 1]):
+                b = nbr[m]
+                r0 = X[0, a] - X[0, b]
+                r1 = X[1, a] - X[1, b]
+                rr = r0 * r0
+                rr = rr + r1 * r1
+                if dim == 3:
+                    r2c = X[2, a] - X[2, b]
+                    rr = rr + r2c * r2c
+                F_pairs[m] = pair_F(kid, kc, rr, reach2)
     for a in prange(n_fluid):
         xa0 = X[0, a]
         xa1 = X[1, a]
@@ -122,12 +153,15 @@ def strain_pass(row_start, nbr, X, U, rho, mass, uniform_volume, n_fluid, kid, k
             if dim == 3:
                 r2c = xa2 - X[2, b]
                 rr = rr + r2c * r2c
-            if rr >= reach2:
-                continue
-            F = kernel_f(kid, kc, sqrt(rr))
+            if have_F:
+                F = F_pairs[m]
+            else:
+                F = pair_F(kid, kc, rr, reach2)
+                if store_F:
+                    F_pairs[m] = F
             u0 = ua0 - U[0, b]
             u1 = ua1 - U[1, b]
-            w = 1.0 if uniform_volume else mass[b] / rho[b]
+            w = 1.0 if uniform_volume else volume[b]
             if dim == 2:
                 q00 = strain_pair_diagonal(u0, r0, F)
                 q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
@@ -208,7 +242,8 @@ def strain_pass(row_start, nbr, X, U, rho, mass, uniform_volume, n_fluid, kid, k
 
 @njit(cache=True, parallel=True)
 def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, kc, reach2,
-               eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity, A):
+               eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity, A, F_pairs,
+               have_F, store_F):
     """dU_a/dt = sum_b m_b [eq. (11) + eq. (12) + eq. (13) (+ artificial viscosity)] - g,
     eq. (14), for every particle (walls too: their sum is the force the fluid exerts on
     them, which gives the force on an obstacle)."""
@@ -236,9 +271,12 @@ def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, 
             if dim == 3:
                 r2c = xa2 - X[2, b]
                 rr = rr + r2c * r2c
-            if rr >= reach2:
-                continue
-            F = kernel_f(kid, kc, sqrt(rr))
+            if have_F:
+                F = F_pairs[m]
+            else:
+                F = pair_F(kid, kc, rr, reach2)
+                if store_F:
+                    F_pairs[m] = F
             u0 = ua0 - U[0, b]
             u1 = ua1 - U[1, b]
             u2 = ua2 - U[2, b] if dim == 3 else 0.0
