@@ -33,7 +33,7 @@ from numba import njit, prange
 MAX_CELLS_PER_PARTICLE = 4
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cell_coords(X, n, lo, cell, ncell):
     """Integer cell coordinates (dim, n) of internal positions X."""
     dim = X.shape[0]
@@ -47,7 +47,7 @@ def _cell_coords(X, n, lo, cell, ncell):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _linear(c, ncell, a):
     dim = c.shape[0]
     key = c[0, a]
@@ -56,7 +56,7 @@ def _linear(c, ncell, a):
     return key
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _counting_sort(keys, n_keys):
     """Stable counting sort: (permutation, start offsets of each key (n_keys + 1))."""
     n = keys.shape[0]
@@ -74,7 +74,7 @@ def _counting_sort(keys, n_keys):
     return perm, start
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fluid_order(position, n_fluid, lo, cell, ncell):
     """Internal order: fluid sorted by cell (stable), then the walls in their own order."""
     n = position.shape[1]
@@ -94,7 +94,7 @@ def fluid_order(position, n_fluid, lo, cell, ncell):
     return order
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def gather_columns(src, order):
     """out[:, k] = src[:, order[k]] for a (dim, N) array."""
     dim, n = src.shape
@@ -106,7 +106,7 @@ def gather_columns(src, order):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, counts):
     dim, n = X.shape
     for a in prange(n):
@@ -114,7 +114,7 @@ def _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, counts):
                               counts, 0, False)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, row_start, nbr):
     dim, n = X.shape
     for a in prange(n):
@@ -122,7 +122,7 @@ def _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, row_start
                   row_start[a], True)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, out, at, write):
     """Neighbours of internal particle a within the radius; counts, or writes them at ``at``."""
     dim = X.shape[0]
@@ -208,7 +208,7 @@ class NeighbourList:
         return self._unique()[1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _unique_pairs_keys(row_start, nbr, order):
     n = row_start.shape[0] - 1
     count = 0
@@ -277,13 +277,13 @@ def build_neighbours(position: np.ndarray, n_fluid: int, radius: float,
     return NeighbourList(row_start, nbr, order, radius, position.copy(), n_builds)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _keys_of(cc, ncell, keys):
     for a in range(keys.shape[0]):
         keys[a] = _linear(cc, ncell, a)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def max_displacement2(position, position_at_build, n):
     """max over particles of |x - x_build|^2."""
     dim = position.shape[0]

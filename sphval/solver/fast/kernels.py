@@ -65,7 +65,7 @@ def kernel_constants(kernel: Kernel, h: float) -> tuple[int, np.ndarray]:
     raise ValueError(f"no compiled version of kernel {kernel.name!r}")
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def kernel_f(kid: int, c, r: float) -> float:
     """F(r) = (1/r) dW/dr for r inside the support (the pair loops test r^2 < reach^2 first).
 
@@ -89,7 +89,7 @@ def kernel_f(kid: int, c, r: float) -> float:
     return c[1] * exp(-q * q) / c[0]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def kernel_w(kid: int, c, r: float) -> float:
     """W(r) inside the support: eq. (16), eq. (17) or Wendland C2 (2D/3D form)."""
     if kid == WENDLAND_C2:
@@ -107,7 +107,7 @@ def kernel_w(kid: int, c, r: float) -> float:
     return exp(-q * q) / c[0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kernel_f_array(kid: int, c, r):
     """F on an array of distances (tests and diagnostics), 0 outside the support."""
     out = np.empty(r.shape[0])
@@ -117,7 +117,7 @@ def kernel_f_array(kid: int, c, r):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kernel_w_array(kid: int, c, r):
     """W on an array of distances (tests and diagnostics), 0 outside the support."""
     out = np.empty(r.shape[0])
@@ -127,7 +127,7 @@ def kernel_w_array(kid: int, c, r):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kernel_reach(kid: int, c) -> float:
     """Support radius in metres."""
     if kid == GAUSSIAN:

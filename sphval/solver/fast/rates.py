@@ -47,7 +47,7 @@ from .pairs import (
 )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def pair_F(kid, kc, rr, reach2):
     """F_ab of eq. (8) for a pair at squared distance rr, exactly 0 outside the support
     (there every pair term, which carries F as a factor, adds an exact zero: the pair
@@ -58,7 +58,7 @@ def pair_F(kid, kc, rr, reach2):
     return kernel_f(kid, kc, sqrt(rr))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def density_pass(row_start, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid, kc,
                  reach2, use_delta, two_delta_h_c, eps2, out, F_pairs, have_F, store_F):
     """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid]."""
@@ -109,7 +109,7 @@ def density_pass(row_start, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid,
         out[a] = m0 * s if (uniform_mass and not use_delta) else s
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def strain_pass(row_start, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid, kc, reach2,
                 l2, ci_l2, R_over_rho, nu_t, F_pairs, have_F, store_F):
     """Strain rate S_kl = -sum_b V_b (U_ab)_(k (r_ab)_l) F at every fluid particle, then
@@ -240,7 +240,7 @@ def strain_pass(row_start, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid,
             R_over_rho[5, a] = (2.0 * nut * s22 - (2.0 / 3.0) * k) / rho_a
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, kc, reach2,
                eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity, A, F_pairs,
                have_F, store_F):
@@ -345,7 +345,7 @@ def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, 
             A[2, a] = acc2 - gravity
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def gather_state(position, velocity, density, order, X, U, rho):
     """Internal-order copies of the state: X[:, k] = position[:, order[k]], etc."""
     dim, n = position.shape
@@ -357,7 +357,7 @@ def gather_state(position, velocity, density, order, X, U, rho):
         rho[k] = density[o]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def gather_vector(src, order, out):
     dim, n = src.shape
     for k in prange(n):
@@ -366,13 +366,13 @@ def gather_vector(src, order, out):
             out[d, k] = src[d, o]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def gather_scalar(src, order, out):
     for k in prange(src.shape[0]):
         out[k] = src[order[k]]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def scatter_vector(src, order, out):
     """out[:, order[k]] = src[:, k] (back to the original order)."""
     dim, n = src.shape
@@ -382,7 +382,7 @@ def scatter_vector(src, order, out):
             out[d, o] = src[d, k]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def scatter_scalar(src, order, out):
     for k in prange(src.shape[0]):
         out[order[k]] = src[k]
