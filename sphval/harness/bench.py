@@ -60,6 +60,10 @@ def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = N
         "pair_builds": result.n_pair_builds,
         "step_time_ms": 1e3 * result.wall_time_s / max(result.n_steps, 1),
         "particle_steps_per_s": result.particle_steps_per_s,
+        # per second of CPU (all threads): what a core gives when the machine is shared
+        "cpu_time_ms_per_step": 1e3 * result.cpu_time_s / max(result.n_steps, 1),
+        "particle_steps_per_cpu_s": (n * result.n_steps / result.cpu_time_s
+                                     if result.cpu_time_s > 0 else float("nan")),
         "jit_s": result.execution.get("jit_s", 0.0),
         "setup_s": total - result.wall_time_s - result.execution.get("jit_s", 0.0),
         "peak_rss_mb": peak_rss_mb(),
@@ -106,7 +110,8 @@ def bench_compare(case: str, dx: float, steps: int = 50, overrides: dict | None 
     for k, ex in enumerate(executions):
         rs = runs[k]
         row = dict(rs[-1])
-        for key in ("step_time_ms", "particle_steps_per_s", "setup_s"):
+        for key in ("step_time_ms", "particle_steps_per_s", "setup_s", "cpu_time_ms_per_step",
+                    "particle_steps_per_cpu_s"):
             row[key] = statistics.median(r[key] for r in rs)
         row["jit_s"] = max(r["jit_s"] for r in rs)
         row["peak_rss_mb"] = max(r["peak_rss_mb"] for r in rs)
@@ -129,14 +134,16 @@ def format_rows(rows: list[dict], isolate: bool) -> str:
              f"({r0['n_fluid']} fluid), {r0['steps']} steps, {r0['pair_builds']} pair builds; "
              f"medians of {r0['repeat']} interleaved runs",
              f"  {'backend':<8}{'threads':>7}{'ms/step':>10}{'M p-st/s':>10}"
-             f"{'x numpy':>9}{'x 1 thread':>11}{'peak RSS MB':>13}{'JIT s':>7}"]
+             f"{'x numpy':>9}{'x 1 thread':>11}{'CPU ms/st':>10}{'M p-st/CPU-s':>13}"
+             f"{'peak RSS MB':>13}{'JIT s':>7}"]
     for r in rows:
         vs_np = f"{r['ratio_vs_numpy']:.2f}" if r["ratio_vs_numpy"] else "-"
         vs_1 = f"{r['ratio_vs_1_thread']:.2f}" if r["ratio_vs_1_thread"] else "-"
         rss = f"{r['peak_rss_mb']:.0f}" + ("" if isolate else "*")
         lines.append(f"  {r['backend']:<8}{r['threads']:>7}{r['step_time_ms']:>10.2f}"
-                     f"{r['particle_steps_per_s'] / 1e6:>10.2f}{vs_np:>9}{vs_1:>11}{rss:>13}"
-                     f"{r['jit_s']:>7.1f}")
+                     f"{r['particle_steps_per_s'] / 1e6:>10.2f}{vs_np:>9}{vs_1:>11}"
+                     f"{r['cpu_time_ms_per_step']:>10.2f}{r['particle_steps_per_cpu_s'] / 1e6:>13.2f}"
+                     f"{rss:>13}{r['jit_s']:>7.1f}")
     if not isolate:
         lines.append("  * peak RSS of the process so far (use --isolate for each run's own)")
     return "\n".join(lines)

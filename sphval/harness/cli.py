@@ -45,9 +45,16 @@ def cmd_sweep(args) -> int:
     if args.dry_run:
         import os
 
+        from .sweep import job_execution
+
+        jobs = jobs or os.cpu_count() or 1
         planned = plan(exp, ResultStore(args.results), force=args.force,
                        retry_failed=args.retry_failed)
-        print(format_plan(exp, planned, jobs or os.cpu_count() or 1))
+        n_todo = max(sum(p.todo for p in planned), 1)
+        execution = job_execution(min(jobs, n_todo), args.backend, args.threads)
+        planned = plan(exp, ResultStore(args.results), force=args.force,
+                       retry_failed=args.retry_failed, execution=execution)
+        print(format_plan(exp, planned, jobs))
         return 0
     if args.scheduler:
         try:  # fail before anything is written if dask is missing

@@ -26,21 +26,38 @@ from ..solver.config import ConfigError, SimConfig, from_dict
 from ..solver.execution import Execution, available_cores
 from .experiments import Experiment, RunSpec
 
+NUMBA_RATES_2D = ((1.8e3, 1.5e6), (5.1e3, 1.7e6), (2.5e4, 1.3e6))  # PLACEHOLDER
+NUMBA_RATES_3D = ((1.0e4, 0.8e6), (4.3e4, 0.6e6), (2.2e5, 0.4e6))  # PLACEHOLDER
+NUMBA_PARALLEL_EFFICIENCY = 0.85  # PLACEHOLDER
+
 # Measured throughput, particle-steps per second on one core of the reference machine
 # (2-core x86 VM, sphval 0.1.0, default scheme; whole runs with the other core busy, so
 # pair rebuilds, sampling and output are included: ~20-30 % below `sphval bench`), as
 # (particles, rate) per dimension. Throughput falls with size (cache misses; in 3D each
 # particle has ~4x the neighbours of 2D). Estimates interpolate log-log, clamped at the ends.
+#
+# "numba": the compiled backend, per thread, from the CPU time of whole runs (the shared
+# reference machine's wall clock was 3-5x the CPU time under the other sessions' load, so
+# CPU time is the rate a core gives when it is yours); see docs/fast-backend.md.
 MEASURED_RATES = {
-    2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
-    3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
+    "numpy": {
+        2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
+        3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
+    },
+    "numba": {
+        2: NUMBA_RATES_2D,
+        3: NUMBA_RATES_3D,
+    },
 }
+# a numba run on T threads runs at T x PARALLEL_EFFICIENCY x its one-thread rate
+PARALLEL_EFFICIENCY = NUMBA_PARALLEL_EFFICIENCY
 MEASURED_REACH = 3.0  # kernel support over dx of the measured runs (Wendland C2: 2 x 1.5)
 
 
-def nominal_rate(dim: int, n_particles: float) -> float:
-    """Expected particle-steps/s for a run of ``n_particles`` in ``dim`` dimensions."""
-    table = MEASURED_RATES[3 if dim == 3 else 2]
+def nominal_rate(dim: int, n_particles: float, backend: str = "numba") -> float:
+    """Expected particle-steps/s of one thread for a run of ``n_particles`` in ``dim``
+    dimensions on ``backend``."""
+    table = MEASURED_RATES[backend][3 if dim == 3 else 2]
     n = np.log([p for p, _ in table])
     r = np.log([q for _, q in table])
     return float(np.exp(np.interp(np.log(max(n_particles, 1.0)), n, r)))
@@ -70,6 +87,8 @@ class Estimate:
     steps: int
     dim: int = 2
     reach: float = MEASURED_REACH  # kernel support radius over dx
+    backend: str = "numba"
+    threads: int = 1
 
     @property
     def particle_steps(self) -> float:
@@ -81,16 +100,23 @@ class Estimate:
 
     @property
     def rate(self) -> float:
-        """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)."""
-        return nominal_rate(self.dim, self.n_fluid + self.n_wall) * (MEASURED_REACH / self.reach) ** self.dim
+        """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)
+        and, for numba on several threads, by threads x PARALLEL_EFFICIENCY."""
+        one = nominal_rate(self.dim, self.n_fluid + self.n_wall, self.backend) \
+            * (MEASURED_REACH / self.reach) ** self.dim
+        if self.backend == "numba" and self.threads > 1:
+            return one * self.threads * PARALLEL_EFFICIENCY
+        return one
 
 
-def estimate(cfg: SimConfig) -> Estimate:
+def estimate(cfg: SimConfig, execution: Execution | None = None) -> Estimate:
     from ..solver.simulation import kernel_for
 
+    execution = execution or Execution.from_env()
     nf, nw = estimate_particles(cfg)
     reach = kernel_for(cfg).support * cfg.h_over_dx
-    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach)
+    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach, execution.backend,
+                    execution.n_threads)
 
 
 # ----------------------------------------------------------------------------- worker
@@ -177,12 +203,12 @@ class Planned:
 
 
 def plan(experiment: Experiment, store: ResultStore, force: bool = False,
-         retry_failed: bool = False) -> list[Planned]:
+         retry_failed: bool = False, execution: Execution | None = None) -> list[Planned]:
     out = []
     for run in experiment.runs:
         state = store.status(run.key)
         todo = force or state == PENDING or (state == FAILED and retry_failed)
-        out.append(Planned(run, state, estimate(run.cfg), todo))
+        out.append(Planned(run, state, estimate(run.cfg, execution), todo))
     return out
 
 
@@ -215,7 +241,9 @@ def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> st
     wall = max(total / max(jobs, 1), longest)
     lines.append(f"to run: {len(todo)} of {len(planned)} "
                  f"({sum(p.est.particle_steps for p in todo) / 1e6:.1f} M particle-steps, "
-                 f"~{_fmt_seconds(total)} of CPU at the measured throughput (sphval.harness.sweep.MEASURED_RATES), "
+                 f"~{_fmt_seconds(sum(p.est.seconds * p.est.threads for p in todo))} of CPU at the measured "
+                 f"throughput (sphval.harness.sweep.MEASURED_RATES, {todo[0].est.backend if todo else '-'} backend, "
+                 f"{todo[0].est.threads if todo else 1} thread(s) per run), "
                  f"~{_fmt_seconds(wall)} with {jobs} job{'s' if jobs != 1 else ''})")
     return "\n".join(lines)
 

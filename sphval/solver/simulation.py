@@ -65,6 +65,7 @@ class SimulationResult:
     kind: np.ndarray
     snapshots_written: list = field(default_factory=list)
     execution: dict = field(default_factory=dict)  # backend, threads, jit_s (not physics)
+    cpu_time_s: float = float("nan")  # process CPU time of the time loop (all threads)
 
     @property
     def particle_steps_per_s(self) -> float:
@@ -158,6 +159,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     next_sample = 0.0
     status, reason = "completed", None
     t0 = time.perf_counter()
+    c0 = time.process_time()
     eps_t = 1e-9 * cfg.t_end
 
     def record():
@@ -216,10 +218,12 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         progress.update(state.t, state.step, force=True)
         progress.close()
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     return SimulationResult(cfg, status, reason, rows, nf, n - nf, state.step, wall,
                             pairs.n_builds, counts, state, mass, init.kind,
                             execution={**execution.to_dict(), "threads": backend.threads,
-                                       "jit_s": backend.jit_s})
+                                       "jit_s": backend.jit_s},
+                            cpu_time_s=cpu)
 
 
 def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:
