@@ -201,6 +201,20 @@ def test_threads_do_not_change_results(case, dx):
         assert np.array_equal(x, y)
 
 
+@pytest.mark.parametrize("kernel", ("wendland-c2", "gaussian"))
+def test_the_verlet_skin_moves_round_off_only(kernel):
+    """On the numba backend the skin sets the cell size and so the order of each row's sum:
+    a bare list rebuilt every step and a wide one agree to round-off, not to the bit."""
+    base = dict(dx=0.01, t_end=0.03, sample_interval=0.01, snapshot_times=(), kernel=kernel)
+    ex = Execution("numba", 2)
+    bare = simulate(resolve("dry-bed-1", dict(base, skin=0.0)), execution=ex)
+    wide = simulate(resolve("dry-bed-1", dict(base, skin=0.6)), execution=ex)
+    assert bare.n_pair_builds > 10 * wide.n_pair_builds
+    assert bare.n_steps == wide.n_steps > 50
+    assert np.max(np.abs(bare.final_state.position - wide.final_state.position)) <= 1e-13
+    assert np.max(np.abs(bare.final_state.density - wide.final_state.density)) <= 1e-10
+
+
 def test_execution_is_not_physics():
     from sphval.harness.cache import run_key
 

@@ -158,10 +158,14 @@ def test_pair_geometry_keeps_exactly_the_pairs_inside_the_support(dim, kernel):
 def test_the_verlet_skin_changes_the_cost_not_the_answer(kernel):
     """Pairs in the skin (support < r < support + skin) have F = 0 and are dropped before
     the terms: a run that rebuilds its pairs every step at the bare support gives the same
-    bits as one reusing a wide skin (the Gaussian, cut off at 3h, is the sharpest case)."""
+    bits as one reusing a wide skin (the Gaussian, cut off at 3h, is the sharpest case).
+    The NumPy reference's property; the numba backend's cells follow the search radius, so
+    there the skin moves round-off only (tests/solver/test_fast_backend.py)."""
+    from sphval.solver.execution import Execution
+
     base = dict(dx=0.01, t_end=0.03, sample_interval=0.01, snapshot_times=(), kernel=kernel)
-    bare = simulate(resolve("dry-bed-1", dict(base, skin=0.0)))
-    wide = simulate(resolve("dry-bed-1", dict(base, skin=0.6)))
+    bare = simulate(resolve("dry-bed-1", dict(base, skin=0.0)), execution=Execution("numpy"))
+    wide = simulate(resolve("dry-bed-1", dict(base, skin=0.6)), execution=Execution("numpy"))
     assert bare.n_pair_builds > 10 * wide.n_pair_builds
     assert bare.n_steps == wide.n_steps > 50
     for a, b in ((bare.final_state.position, wide.final_state.position),
