@@ -107,6 +107,7 @@ def result_meta(result: SimulationResult) -> dict:
         "n_pair_builds": result.n_pair_builds,
         "t_reached_s": result.final_state.t,
         "wall_time_s": result.wall_time_s,
+        "cpu_time_s": result.cpu_time_s,  # process CPU time of the time loop, all threads
         "particle_steps_per_s": result.particle_steps_per_s,
         "dt_limit_counts": result.dt_limit_counts,
         "status": result.status,
