@@ -64,9 +64,15 @@ def sample(cfg, kernel, geom, pairs, state, rates, mass, kind, n_fluid: int, ref
     pos = state.position
     vel = state.velocity
     rho = state.density
-    pg = pair_geometry(pairs.i, pairs.j, pos, kernel, cfg.h)
-    neighbours = fluid_neighbour_counts(pg, kernel, cfg.h, nf)
     volume = mass / rho
+    noise_scale = cfg.rho0 * cfg.gravity * cfg.column_height
+    if hasattr(pairs, "fluid_sums"):  # the numba backend: the same sums over its CSR rows
+        neighbours, noise = pairs.fluid_sums(pos, kernel, cfg.h, rates.pressure, volume, nf,
+                                             noise_scale)
+    else:
+        pg = pair_geometry(pairs.i, pairs.j, pos, kernel, cfg.h)
+        neighbours = fluid_neighbour_counts(pg, kernel, cfg.h, nf)
+        noise = pressure_noise(pg, kernel, cfg.h, rates.pressure, volume, nf, noise_scale)
     ctx = FrontContext(pos[:, :nf], volume[:nf], neighbours, cfg.dx, cfg.h, kernel,
                        cfg.front_min_neighbours, cfg.tank_length,
                        centreline=0.5 * cfg.tank_width if cfg.dim == 3 else None,
@@ -89,8 +95,7 @@ def sample(cfg, kernel, geom, pairs, state, rates, mass, kind, n_fluid: int, ref
         "kinetic_energy_J": float(0.5 * np.sum(m * speed2)),
         "potential_energy_J": float(cfg.gravity * np.sum(m * pos[-1][:nf])),
         "max_density_error": float(np.max(np.abs(rho[:nf] / cfg.rho0 - 1.0))),
-        "pressure_noise": pressure_noise(pg, kernel, cfg.h, rates.pressure, volume, nf,
-                                         cfg.rho0 * cfg.gravity * cfg.column_height),
+        "pressure_noise": noise,
         "reflections": reflections,
         "escaped": escaped,
         "max_speed_m_per_s": float(np.sqrt(speed2.max())),

@@ -77,6 +77,30 @@ def test_cell_list_far_particle_grows_cells_not_memory():
     _pairs_equal(pos, 500, 0.01)
 
 
+@pytest.mark.parametrize("case,dx", [("dry-bed-1", 0.005), ("column-3d", 0.05)])
+@pytest.mark.parametrize("kernel", ["double-cosine", "gaussian", "wendland-c2"])
+def test_diagnostic_sums_from_the_cell_list(case, dx, kernel):
+    from sphval.solver.diagnostics import fluid_neighbour_counts, pressure_noise
+    from sphval.solver.equations import pair_geometry
+
+    cfg = resolve(case, {"dx": dx, "kernel": kernel})
+    init = initial_state(cfg)
+    k = kernel_for(cfg)
+    rng = np.random.default_rng(0)
+    pos = init.position.copy()
+    pos[:, :init.n_fluid] += rng.uniform(-0.2, 0.2, (cfg.dim, init.n_fluid)) * dx
+    p = rng.normal(0.0, 100.0, pos.shape[1])
+    vol = init.mass / init.density
+    radius = k.support * cfg.h + cfg.skin * cfg.h
+    ref = build_pairs(pos, init.n_fluid, radius)
+    pg = pair_geometry(ref.i, ref.j, pos, k, cfg.h)
+    counts, noise = build_neighbours(pos, init.n_fluid, radius).fluid_sums(
+        pos, k, cfg.h, p, vol, init.n_fluid, 981.0)
+    assert np.array_equal(counts, fluid_neighbour_counts(pg, k, cfg.h, init.n_fluid))
+    assert noise == pytest.approx(pressure_noise(pg, k, cfg.h, p, vol, init.n_fluid, 981.0),
+                                  rel=1e-13)
+
+
 # ----------------------------------------------------------------------------- one rate evaluation
 def _perturbed(case, dx, overrides, seed=0, shift_x=0.0):
     """A dam-break state with every fluid particle moved (+-0.15 dx, and by ``shift_x``),

@@ -187,5 +187,7 @@ def warm_up() -> float:
     rates = b.compute_rates(pairs, init.position, vel, init.density)
     b.density_rate(rates, vel)
     b.needs_rebuild(pairs, init.position)
-    pairs.i  # the (i < j) pairs the diagnostics read
+    pairs.i  # the (i < j) pairs, for callers that want PairList's arrays
+    pairs.fluid_sums(init.position, kernel, cfg.h, rates.pressure, init.mass / init.density,
+                     init.n_fluid, 1.0)  # the diagnostics' sums
     return time.perf_counter() - t0

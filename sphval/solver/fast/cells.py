@@ -194,6 +194,21 @@ class NeighbourList:
     def n_directed(self) -> int:
         return int(self.row_start[-1])
 
+    def fluid_sums(self, position, kernel, h, pressure, volume, n_fluid, scale):
+        """(fluid neighbour counts, pressure noise) as
+        :func:`sphval.solver.diagnostics.fluid_neighbour_counts` and ``pressure_noise``
+        compute them, from the CSR rows."""
+        from .diagnostics import fluid_sums
+        from .kernels import kernel_constants
+
+        kid, c = kernel_constants(kernel, h)
+        w0 = float(kernel.w(np.array(0.0), h))
+        counts, num, den = fluid_sums(self, position, pressure, volume, kid, c,
+                                      kernel.support * h, w0, n_fluid)
+        p = pressure[:n_fluid]
+        noise = float(np.sqrt(np.mean(((p - num / den) / scale) ** 2)))
+        return counts, noise
+
     def _unique(self):
         if self._pairs is None:
             self._pairs = unique_pairs(self.row_start, self.nbr, self.order)
