@@ -26,9 +26,19 @@ from ..solver.config import ConfigError, SimConfig, from_dict
 from ..solver.execution import Execution, available_cores
 from .experiments import Experiment, RunSpec
 
-NUMBA_RATES_2D = ((1.8e3, 1.5e6), (5.1e3, 1.7e6), (2.5e4, 1.3e6))  # PLACEHOLDER
-NUMBA_RATES_3D = ((1.0e4, 0.8e6), (4.3e4, 0.6e6), (2.2e5, 0.4e6))  # PLACEHOLDER
-NUMBA_PARALLEL_EFFICIENCY = 0.85  # PLACEHOLDER
+# numba backend, one thread, whole runs (rebuilds, sampling, output included), particle-steps
+# per CPU-second of the time loop, default scheme, measured on the 2-core reference VM:
+# dry-bed-1 a/20 to 0.22 s 1.70e6, a/40 1.29e6, a/100 (1 mm, to 0.05 s, 2 threads) 1.27e6;
+# column-3d 0.04 m to 0.4 s 0.98e6, 0.02 m to 0.08 s 0.65e6, 0.01 m 0.37e6 (5 steps of bench:
+# the run to 1 s was out of reach here). Per CPU-second because the VM was shared (load 7-10
+# on 2 cores): wall-clock rates were 2.5-4.5x lower and say more about the load than the code.
+NUMBA_RATES_2D = ((1.8e3, 1.70e6), (5.1e3, 1.29e6), (2.5e4, 1.27e6))
+NUMBA_RATES_3D = ((1.0e4, 0.98e6), (4.3e4, 0.65e6), (2.2e5, 0.35e6))
+# 2 threads vs 1: the CPU time per step was the same (18.5 vs 20.4 ms at 1 mm), so the loss is
+# the serial part (the NumPy per-step work and the counting sorts, ~7 % of a step in the
+# profile): Amdahl gives 0.93 on 2 cores; 0.9 is used. Not measured in wall time (no core
+# was free on the shared VM).
+NUMBA_PARALLEL_EFFICIENCY = 0.9
 
 # Measured throughput, particle-steps per second on one core of the reference machine
 # (2-core x86 VM, sphval 0.1.0, default scheme; whole runs with the other core busy, so
