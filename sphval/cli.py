@@ -1,6 +1,6 @@
 """Command line: ``python -m sphval COMMAND`` (or the ``sphval`` console script).
 
-Commands: run, list, compare, bench, sweep, report, check. Bad input gives a one-line
+Commands: run, list, compare, bench, sweep, analyse, report, check. Bad input gives a one-line
 error naming the value and the allowed range, exit status 2, and writes nothing.
 """
 
@@ -13,11 +13,19 @@ import sys
 import threading
 from pathlib import Path
 
+from .harness import cli as harness_cli
+from .harness.bench import DEFAULT_CASES, bench_compare, combinations, format_rows
+from .harness.cli import UsageError
+from .harness.experiments import available_experiments, load_experiment
+from .io.runner import run_to_directory
+from .solver.cases import CASES
 from .solver.config import ConfigError, field_docs, parse_set, resolve
-
-
-class UsageError(Exception):
-    """Bad command-line input: reported in one line with exit status 2."""
+from .solver.execution import Execution
+from .solver.fronts import FRONT_ESTIMATORS
+from .solver.kernels import KERNELS, make_kernel
+from .solver.turbulence import TURBULENCE_MODELS
+from .validation.compare import compare_run, format_table, main_compare
+from .validation.reference import REFERENCES
 
 
 def _fail(message: str) -> int:
@@ -34,9 +42,6 @@ def cmd_run(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
-    from .io.runner import run_to_directory
-    from .solver.execution import Execution
-
     execution = Execution.from_env(args.backend, args.threads)
     meta = run_to_directory(cfg, out, progress=None, execution=execution)
     print(f"{cfg.case}: {meta['status']} - {meta['n_fluid']} fluid + {meta['n_wall']} wall particles, "
@@ -45,8 +50,6 @@ def cmd_run(args) -> int:
     if meta["status"] != "completed":
         print(f"run failed: {meta['reason']}", file=sys.stderr)
     try:
-        from .validation.compare import compare_run, format_table
-
         print(format_table(compare_run(out)))
     except Exception as exc:  # the run itself is complete; a comparison problem is reported
         print(f"compare: {exc}", file=sys.stderr)
@@ -54,11 +57,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from .solver.cases import CASES
-    from .solver.fronts import FRONT_ESTIMATORS
-    from .solver.kernels import KERNELS, make_kernel
-    from .solver.turbulence import TURBULENCE_MODELS
-
     print("cases:")
     for c in CASES.values():
         print(f"  {c.name:22s} {c.description}")
@@ -74,9 +72,6 @@ def cmd_list(args) -> int:
     print("front estimators:")
     for name, (_, doc) in FRONT_ESTIMATORS.items():
         print(f"  {name:22s} {doc}")
-    from .harness.experiments import available_experiments, load_experiment
-    from .validation.reference import REFERENCES
-
     print("reference data:")
     for name, spec in REFERENCES.items():
         print(f"  {name:26s} {spec.description}")
@@ -92,15 +87,10 @@ def cmd_list(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .validation.compare import main_compare
-
     return main_compare(args.run_dir, args.reference)
 
 
 def cmd_bench(args) -> int:
-    from .harness.bench import DEFAULT_CASES, bench_compare, combinations, format_rows
-    from .solver.execution import Execution
-
     cases = DEFAULT_CASES if not args.dx else [(args.case, dx) for dx in args.dx]
     overrides = parse_set(args.set)
     resolve(args.case if args.dx else DEFAULT_CASES[0][0], overrides)  # validate early
@@ -162,23 +152,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only this thread count for numba (default: 1 and all cores; 0 = all)")
     b.set_defaults(func=cmd_bench)
 
-    _add_harness_commands(sub)
+    harness_cli.add_commands(sub)
     return p
 
 
 def _execution_options(parser) -> None:
-    from .harness.cli import add_execution_options
-
-    add_execution_options(parser)
-
-
-def _add_harness_commands(sub) -> None:
-    """sweep / report / check live in the harness modules when they are installed."""
-    try:
-        from .harness import cli as harness_cli
-    except ImportError:
-        return
-    harness_cli.add_commands(sub)
+    harness_cli.add_execution_options(parser)
 
 
 def _interrupt(signum, frame):

@@ -10,197 +10,21 @@ filesystem, and both give bit-identical results (the solver is deterministic).
 
 from __future__ import annotations
 
-import math
+import multiprocessing as mp
 import os
-import sys
-import tempfile
 import time
-import traceback
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from pathlib import Path
 
-import numpy as np
-
-from .cache import COMPLETED, FAILED, PENDING, ResultStore
-from ..solver.config import ConfigError, SimConfig, from_dict
+from ..io.rundir import TIMESERIES
+from ..solver.config import ConfigError
 from ..solver.execution import Execution, available_cores
+from ..validation.compare import compare_run, ensure_metrics
+from .cache import COMPLETED, FAILED, PENDING, ResultStore
+from .cost import Estimate, estimate
 from .experiments import Experiment, RunSpec
-
-# numba backend, one thread, whole runs (rebuilds, sampling, output included), particle-steps
-# per CPU-second of the time loop, default scheme, measured on the 2-core reference VM:
-# dry-bed-1 a/20 to 0.22 s 1.70e6, a/40 1.29e6, a/100 (1 mm, to 0.05 s, 2 threads) 1.27e6;
-# column-3d 0.04 m to 0.4 s 0.98e6, 0.02 m to 0.08 s 0.65e6, 0.01 m 0.37e6 (5 steps of bench:
-# the run to 1 s was out of reach here). Per CPU-second because the VM was shared (load 7-10
-# on 2 cores): wall-clock rates were 2.5-4.5x lower and say more about the load than the code.
-NUMBA_RATES_2D = ((1.8e3, 1.70e6), (5.1e3, 1.29e6), (2.5e4, 1.27e6))
-NUMBA_RATES_3D = ((1.0e4, 0.98e6), (4.3e4, 0.65e6), (2.2e5, 0.35e6))
-# 2 threads vs 1: the CPU time per step was the same (18.5 vs 20.4 ms at 1 mm), so the loss is
-# the serial part (the NumPy per-step work and the counting sorts, ~7 % of a step in the
-# profile): Amdahl gives 0.93 on 2 cores; 0.9 is used. Not measured in wall time (no core
-# was free on the shared VM).
-NUMBA_PARALLEL_EFFICIENCY = 0.9
-
-# Measured throughput, particle-steps per second on one core of the reference machine
-# (2-core x86 VM, sphval 0.1.0, default scheme; whole runs with the other core busy, so
-# pair rebuilds, sampling and output are included: ~20-30 % below `sphval bench`), as
-# (particles, rate) per dimension. Throughput falls with size (cache misses; in 3D each
-# particle has ~4x the neighbours of 2D). Estimates interpolate log-log, clamped at the ends.
-#
-# "numba": the compiled backend, per thread, from the CPU time of whole runs (the shared
-# reference machine's wall clock was 3-5x the CPU time under the other sessions' load, so
-# CPU time is the rate a core gives when it is yours); see docs/fast-backend.md.
-MEASURED_RATES = {
-    "numpy": {
-        2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
-        3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
-    },
-    "numba": {
-        2: NUMBA_RATES_2D,
-        3: NUMBA_RATES_3D,
-    },
-}
-# a numba run on T threads runs at T x PARALLEL_EFFICIENCY x its one-thread rate
-PARALLEL_EFFICIENCY = NUMBA_PARALLEL_EFFICIENCY
-MEASURED_REACH = 3.0  # kernel support over dx of the measured runs (Wendland C2: 2 x 1.5)
-
-
-def nominal_rate(dim: int, n_particles: float, backend: str = "numba") -> float:
-    """Expected particle-steps/s of one thread for a run of ``n_particles`` in ``dim``
-    dimensions on ``backend``."""
-    table = MEASURED_RATES[backend][3 if dim == 3 else 2]
-    n = np.log([p for p, _ in table])
-    r = np.log([q for _, q in table])
-    return float(np.exp(np.interp(np.log(max(n_particles, 1.0)), n, r)))
-
-
-# ----------------------------------------------------------------------------- estimates
-def estimate_steps(cfg: SimConfig) -> int:
-    """Steps to t_end: fixed dt, or the acoustic limit with c + max|u| ~ 1.1 c."""
-    if cfg.timestep == "fixed":
-        return int(math.ceil(cfg.t_end / cfg.dt))
-    dt = cfg.cfl * cfg.h / (cfg.sound_speed * 1.1)
-    return int(math.ceil(cfg.t_end / dt))
-
-
-def estimate_particles(cfg: SimConfig) -> tuple[int, int]:
-    from ..solver.geometry import initial_state
-
-    init = initial_state(cfg)
-    n = init.position.shape[1]
-    return init.n_fluid, n - init.n_fluid
-
-
-@dataclass
-class Estimate:
-    n_fluid: int
-    n_wall: int
-    steps: int
-    dim: int = 2
-    reach: float = MEASURED_REACH  # kernel support radius over dx
-    backend: str = "numba"
-    threads: int = 1
-
-    @property
-    def particle_steps(self) -> float:
-        return float(self.n_fluid + self.n_wall) * self.steps
-
-    @property
-    def seconds(self) -> float:
-        return self.particle_steps / self.rate
-
-    @property
-    def rate(self) -> float:
-        """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)
-        and, for numba on several threads, by threads x PARALLEL_EFFICIENCY."""
-        one = nominal_rate(self.dim, self.n_fluid + self.n_wall, self.backend) \
-            * (MEASURED_REACH / self.reach) ** self.dim
-        if self.backend == "numba" and self.threads > 1:
-            return one * self.threads * PARALLEL_EFFICIENCY
-        return one
-
-
-def estimate(cfg: SimConfig, execution: Execution | None = None) -> Estimate:
-    from ..solver.simulation import kernel_for
-
-    execution = execution or Execution.from_env()
-    nf, nw = estimate_particles(cfg)
-    reach = kernel_for(cfg).support * cfg.h_over_dx
-    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach, execution.backend,
-                    execution.n_threads)
-
-
-# ----------------------------------------------------------------------------- worker
-_WATCHER = "sphval-parent-watch"  # name of the thread that watches a worker's parent
-
-
-def _exit_when_orphaned(poll_s: float = 1.0) -> None:
-    """In a worker process: exit as soon as the process that started it is gone (a sweep
-    killed with kill -9 leaves no simulation running on).
-
-    The reference is the parent recorded when the worker was spawned, not ``getppid()`` at
-    the time of the call, so a sweep killed while its workers are still importing is
-    noticed too. Idempotent: one watcher thread per process.
-    """
-    import multiprocessing
-    import threading
-
-    parent = multiprocessing.parent_process()
-    if parent is None:
-        return  # the sweep's own process (jobs = 1)
-    if any(t.name == _WATCHER for t in threading.enumerate()):
-        return
-
-    def watch():
-        while os.getppid() == parent.pid:
-            time.sleep(poll_s)
-        os._exit(1)
-
-    threading.Thread(target=watch, name=_WATCHER, daemon=True).start()
-
-
-def _terminate_workers(pool) -> None:
-    """Stop a ProcessPoolExecutor's running workers now (on Ctrl-C or SIGTERM)."""
-    if hasattr(pool, "terminate_workers"):  # Python >= 3.14
-        pool.terminate_workers()
-        return
-    for proc in list((getattr(pool, "_processes", None) or {}).values()):
-        proc.terminate()
-
-
-def simulate_run(cfg_dict: dict, label: str, execution: dict | None = None) -> dict:
-    """Simulate one configuration; return status and every file of its run directory.
-
-    ``execution``: backend and threads (:class:`~sphval.solver.execution.Execution` as a
-    dict; None: the worker's environment). It is recorded in meta.json, not in the key.
-
-    Never raises for a solver problem: an exception is returned as a failed run with its
-    traceback in ``error.txt``.
-    """
-    _exit_when_orphaned()  # already running in a pool worker (its initializer); dask workers
-    from ..io.runner import run_to_directory
-
-    t0 = time.time()
-    with tempfile.TemporaryDirectory(prefix="sphval-run-") as tmp:
-        out = Path(tmp) / "run"
-        status, reason, meta = FAILED, None, {}
-        try:
-            cfg = from_dict(cfg_dict)
-            meta = run_to_directory(cfg, out, progress=False, label=label,
-                                    execution=Execution.from_dict(execution))
-            status = COMPLETED if meta.get("status") == "completed" else FAILED
-            reason = meta.get("reason")
-            if status == FAILED and not reason:
-                reason = f"solver status {meta.get('status')!r}"
-        except Exception as exc:  # recorded as a failed run with its traceback
-            reason = f"{type(exc).__name__}: {exc}".splitlines()[0]
-            out.mkdir(parents=True, exist_ok=True)
-            (out / "error.txt").write_text(traceback.format_exc())
-        files = {}
-        for p in sorted(out.rglob("*")):
-            if p.is_file():
-                files[p.relative_to(out).as_posix()] = p.read_bytes()
-    return {"status": status, "reason": reason, "files": files,
-            "worker_wall_s": time.time() - t0, "host": os.uname().nodename}
+from .progress import SweepProgress, fmt_seconds as _fmt_seconds
+from .workers import _exit_when_orphaned, _terminate_workers, simulate_run
 
 
 # ----------------------------------------------------------------------------- planning
@@ -220,16 +44,6 @@ def plan(experiment: Experiment, store: ResultStore, force: bool = False,
         todo = force or state == PENDING or (state == FAILED and retry_failed)
         out.append(Planned(run, state, estimate(run.cfg, execution), todo))
     return out
-
-
-def _fmt_seconds(s: float) -> str:
-    if not math.isfinite(s):
-        return "?"
-    if s < 90:
-        return f"{s:.0f} s"
-    if s < 5400:
-        return f"{s / 60:.1f} min"
-    return f"{s / 3600:.1f} h"
 
 
 def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> str:
@@ -252,61 +66,15 @@ def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> st
     lines.append(f"to run: {len(todo)} of {len(planned)} "
                  f"({sum(p.est.particle_steps for p in todo) / 1e6:.1f} M particle-steps, "
                  f"~{_fmt_seconds(sum(p.est.seconds * p.est.threads for p in todo))} of CPU at the measured "
-                 f"throughput (sphval.harness.sweep.MEASURED_RATES, {todo[0].est.backend if todo else '-'} backend, "
+                 f"throughput (sphval.harness.cost.MEASURED_RATES, {todo[0].est.backend if todo else '-'} backend, "
                  f"{todo[0].est.threads if todo else 1} thread(s) per run), "
                  f"~{_fmt_seconds(wall)} with {jobs} job{'s' if jobs != 1 else ''})")
     return "\n".join(lines)
 
 
-# ----------------------------------------------------------------------------- progress
-class SweepProgress:
-    """One status line on a terminal (stderr); silent otherwise."""
-
-    def __init__(self, name: str, todo: list[Planned], jobs: int, enabled: bool | None = None):
-        self.name = name
-        self.total_cost = sum(p.est.seconds for p in todo) or 1e-9
-        self.n = len(todo)
-        self.jobs = max(jobs, 1)
-        self.done = self.failed = 0
-        self.cost_done = 0.0
-        self.start = time.perf_counter()
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.last = 0.0
-
-    def finished(self, p: Planned, status: str) -> None:
-        self.done += 1
-        self.failed += status == FAILED
-        self.cost_done += p.est.seconds
-        self.update(force=True)
-
-    def update(self, force: bool = False) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if not force and now - self.last < 1.0:
-            return
-        self.last = now
-        elapsed = now - self.start
-        remaining = self.total_cost - self.cost_done
-        if self.cost_done > 0:
-            eta = remaining * elapsed / self.cost_done
-        else:
-            eta = max(remaining / self.jobs - elapsed, 0.0)
-        sys.stderr.write(
-            f"\r{self.name}: {self.done - self.failed} done, {self.failed} failed, "
-            f"{self.n - self.done} pending  elapsed {_fmt_seconds(elapsed)}  "
-            f"ETA {_fmt_seconds(eta)}   ")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 # ----------------------------------------------------------------------------- executors
 def dask_client(address: str):
-    try:
+    try:  # optional dependency (extra 'dask')
         from dask.distributed import Client
     except ImportError:
         raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
@@ -316,27 +84,7 @@ def dask_client(address: str):
         raise ConfigError(f"cannot connect to the Dask scheduler at {address!r}: {exc}") from None
 
 
-class _Result:
-    """A finished in-process call with the Future interface the loop uses."""
-
-    def __init__(self, fn, *args):
-        try:
-            self._value, self._exc = fn(*args), None
-        except BaseException as exc:  # noqa: BLE001 - re-raised by result()
-            self._value, self._exc = None, exc
-
-    def done(self):
-        return True
-
-    def result(self):
-        if self._exc is not None:
-            raise self._exc
-        return self._value
-
-
 def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict) -> str:
-    from ..validation.compare import compare_run
-
     run = p.run
     old = store.run_info(run.key)  # a rerun keeps the run's other experiments
     names = [n for n in (old.get("experiments") or []) if n != experiment.name]
@@ -356,7 +104,7 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
     files = result["files"]
 
     def after_move(run_dir):
-        if "timeseries.csv" in files:
+        if TIMESERIES in files:
             compare_run(run_dir)
 
     store.store(run.key, files, info, after_move=after_move)
@@ -404,55 +152,30 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
 
     prog = SweepProgress(experiment.name, todo, jobs if not scheduler else len(todo),
                          enabled=progress)
-    local_jobs = min(jobs, len(todo)) if not scheduler else 1
     if scheduler:
         ex = None if backend is None and threads is None else \
             {"backend": Execution.from_env(backend=backend).backend, "threads": threads or 0}
     else:
-        ex = job_execution(local_jobs, backend, threads).to_dict()
+        ex = job_execution(min(jobs, len(todo)), backend, threads).to_dict()
     try:
         if client is not None:
-            submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label, ex,  # noqa: E731
-                                             key=f"sphval-{p.run.key}-{os.getpid()}", pure=False)
+            results = _as_completed(todo, lambda p: client.submit(
+                simulate_run, p.run.cfg.to_dict(), p.run.label, ex,
+                key=f"sphval-{p.run.key}-{os.getpid()}", pure=False))
         elif jobs > 1 and len(todo) > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-
             pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)),
                                        mp_context=mp.get_context("spawn"),
                                        initializer=_exit_when_orphaned)
-            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label, ex)  # noqa: E731
-        else:
-            submit = None  # in-process, one at a time
-
-        if submit is None:
-            for p in todo:
-                prog.update(force=True)
-                status = _finish(store, experiment, p, simulate_run(p.run.cfg.to_dict(), p.run.label, ex))
-                counts[status] += 1
-                prog.finished(p, status)
-                if log:
-                    log(f"{p.run.label}: {status}")
-        else:
-            pending = {submit(p): p for p in todo}
-            while pending:
-                done = [f for f in pending if f.done()]
-                if not done:
-                    prog.update()
-                    time.sleep(0.1)
-                    continue
-                for f in done:
-                    p = pending.pop(f)
-                    try:
-                        result = f.result()
-                    except Exception as exc:  # the worker process itself died
-                        result = {"status": FAILED, "files": {},
-                                  "reason": f"worker error: {type(exc).__name__}: {exc}".splitlines()[0]}
-                    status = _finish(store, experiment, p, result)
-                    counts[status] += 1
-                    prog.finished(p, status)
-                    if log:
-                        log(f"{p.run.label}: {status}")
+            results = _as_completed(todo, lambda p: pool.submit(
+                simulate_run, p.run.cfg.to_dict(), p.run.label, ex), prog.update)
+        else:  # in-process, one at a time
+            results = ((p, simulate_run(p.run.cfg.to_dict(), p.run.label, ex)) for p in todo)
+        for p, result in results:
+            status = _finish(store, experiment, p, result)
+            counts[status] += 1
+            prog.finished(p, status)
+            if log:
+                log(f"{p.run.label}: {status}")
     except BaseException:  # Ctrl-C / SIGTERM: unfinished runs stay pending, workers stop now
         if pool is not None:
             _terminate_workers(pool)
@@ -465,13 +188,52 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
             pool.shutdown(wait=True, cancel_futures=True)
         if client is not None:
             client.close()
+    analyse_runs(store, experiment)
+    store.write_index()
     return counts
 
 
-def build_report_if_available(experiment_name: str, results, out_dir=None):
-    """Call sphval.report.build_report when the report module is installed."""
-    try:
-        from ..report import build_report
-    except ImportError:
-        return None
-    return build_report(experiment_name, results, out_dir)
+def _as_completed(todo: list[Planned], submit, idle=None):
+    """Submit every run, then yield (planned, result) as each finishes; a worker that died
+    gives a failed result with the reason."""
+    pending = {submit(p): p for p in todo}
+    while pending:
+        done = [f for f in pending if f.done()]
+        if not done:
+            if idle is not None:
+                idle()
+            time.sleep(0.1)
+            continue
+        for f in done:
+            p = pending.pop(f)
+            try:
+                result = f.result()
+            except Exception as exc:  # the worker process itself died
+                result = {"status": FAILED, "files": {},
+                          "reason": f"worker error: {type(exc).__name__}: {exc}".splitlines()[0]}
+            yield p, result
+
+
+def analyse_runs(store: ResultStore, experiment: Experiment, force: bool = False) -> dict:
+    """The analysis stage: recompute metrics.json of the experiment's stored runs whose
+    metrics were written by other analysis code (or are missing). Never simulates.
+    Returns counts: ``current``, ``recomputed``, ``failed`` (analysis errors, each recorded
+    in the run's compare_error.txt) and ``missing`` (runs not in the cache)."""
+    counts = {"current": 0, "recomputed": 0, "failed": 0, "missing": 0}
+    for run in experiment.runs:
+        d = store.run_dir(run.key)
+        if store.status(run.key) == PENDING or not (d / TIMESERIES).is_file():
+            counts["missing"] += 1
+            continue
+        try:
+            if force:
+                compare_run(d)
+                recomputed = True
+            else:
+                _, recomputed = ensure_metrics(d)
+        except Exception as exc:  # an analysis problem is recorded, the run is kept
+            store.record_analysis_error(run.key, exc)
+            counts["failed"] += 1
+            continue
+        counts["recomputed" if recomputed else "current"] += 1
+    return counts

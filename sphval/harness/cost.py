@@ -1,0 +1,107 @@
+"""What a run will cost before it runs: particles, steps and CPU time from measured rates.
+
+``sphval sweep --dry-run`` prints these estimates, and the sweep orders its runs by them
+(longest first).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..solver.config import SimConfig
+from ..solver.execution import Execution
+from ..solver.geometry import initial_state
+from ..solver.simulation import kernel_for
+
+NUMBA_RATES_2D = ((1.8e3, 1.70e6), (5.1e3, 1.29e6), (2.5e4, 1.27e6))
+NUMBA_RATES_3D = ((1.0e4, 0.98e6), (4.3e4, 0.65e6), (2.2e5, 0.35e6))
+# 2 threads vs 1: the CPU time per step was the same (18.5 vs 20.4 ms at 1 mm), so the loss is
+# the serial part (the NumPy per-step work and the counting sorts, ~7 % of a step in the
+# profile): Amdahl gives 0.93 on 2 cores; 0.9 is used. Not measured in wall time (no core
+# was free on the shared VM).
+NUMBA_PARALLEL_EFFICIENCY = 0.9
+
+# Measured throughput, particle-steps per second on one core of the reference machine
+# (2-core x86 VM, sphval 0.1.0, default scheme; whole runs with the other core busy, so
+# pair rebuilds, sampling and output are included: ~20-30 % below `sphval bench`), as
+# (particles, rate) per dimension. Throughput falls with size (cache misses; in 3D each
+# particle has ~4x the neighbours of 2D). Estimates interpolate log-log, clamped at the ends.
+#
+# "numba": the compiled backend, per thread (NUMBA_RATES_* above).
+MEASURED_RATES = {
+    "numpy": {
+        2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
+        3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
+    },
+    "numba": {
+        2: NUMBA_RATES_2D,
+        3: NUMBA_RATES_3D,
+    },
+}
+# a numba run on T threads runs at T x PARALLEL_EFFICIENCY x its one-thread rate
+PARALLEL_EFFICIENCY = NUMBA_PARALLEL_EFFICIENCY
+MEASURED_REACH = 3.0  # kernel support over dx of the measured runs (Wendland C2: 2 x 1.5)
+
+
+def nominal_rate(dim: int, n_particles: float, backend: str = "numba") -> float:
+    """Expected particle-steps/s of one thread for a run of ``n_particles`` in ``dim``
+    dimensions on ``backend``."""
+    table = MEASURED_RATES[backend][3 if dim == 3 else 2]
+    n = np.log([p for p, _ in table])
+    r = np.log([q for _, q in table])
+    return float(np.exp(np.interp(np.log(max(n_particles, 1.0)), n, r)))
+
+
+# ----------------------------------------------------------------------------- estimates
+def estimate_steps(cfg: SimConfig) -> int:
+    """Steps to t_end: fixed dt, or the acoustic limit with c + max|u| ~ 1.1 c."""
+    if cfg.timestep == "fixed":
+        return int(math.ceil(cfg.t_end / cfg.dt))
+    dt = cfg.cfl * cfg.h / (cfg.sound_speed * 1.1)
+    return int(math.ceil(cfg.t_end / dt))
+
+
+def estimate_particles(cfg: SimConfig) -> tuple[int, int]:
+    init = initial_state(cfg)
+    n = init.position.shape[1]
+    return init.n_fluid, n - init.n_fluid
+
+
+@dataclass
+class Estimate:
+    n_fluid: int
+    n_wall: int
+    steps: int
+    dim: int = 2
+    reach: float = MEASURED_REACH  # kernel support radius over dx
+    backend: str = "numba"
+    threads: int = 1
+
+    @property
+    def particle_steps(self) -> float:
+        return float(self.n_fluid + self.n_wall) * self.steps
+
+    @property
+    def seconds(self) -> float:
+        return self.particle_steps / self.rate
+
+    @property
+    def rate(self) -> float:
+        """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)
+        and, for numba on several threads, by threads x PARALLEL_EFFICIENCY."""
+        one = nominal_rate(self.dim, self.n_fluid + self.n_wall, self.backend) \
+            * (MEASURED_REACH / self.reach) ** self.dim
+        if self.backend == "numba" and self.threads > 1:
+            return one * self.threads * PARALLEL_EFFICIENCY
+        return one
+
+
+def estimate(cfg: SimConfig, execution: Execution | None = None) -> Estimate:
+    execution = execution or Execution.from_env()
+    nf, nw = estimate_particles(cfg)
+    reach = kernel_for(cfg).support * cfg.h_over_dx
+    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach, execution.backend,
+                    execution.n_threads)
