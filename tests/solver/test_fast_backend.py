@@ -101,6 +101,13 @@ def test_diagnostic_sums_from_the_cell_list(case, dx, kernel):
                                   rel=1e-13)
 
 
+def test_cell_list_refuses_non_finite_positions():
+    pos = np.zeros((2, 10))
+    pos[0, 3] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        build_neighbours(pos, 10, 0.1)
+
+
 # ----------------------------------------------------------------------------- one rate evaluation
 def _perturbed(case, dx, overrides, seed=0, shift_x=0.0):
     """A dam-break state with every fluid particle moved (+-0.15 dx, and by ``shift_x``),

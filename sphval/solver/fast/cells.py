@@ -254,6 +254,9 @@ def unique_pairs(row_start, nbr, order):
 
 def grid_for(position: np.ndarray, radius: float):
     """Lower corner, cell size (>= radius) and cells per axis covering every particle."""
+    if not np.all(np.isfinite(position)):
+        # as cKDTree does: a blown-up state has no neighbour list
+        raise ValueError("non-finite particle positions: no neighbour list can be built")
     lo = position.min(axis=1)
     hi = position.max(axis=1)
     n = position.shape[1]
