@@ -25,29 +25,60 @@ def _fail(message: str) -> int:
     return 2
 
 
+def _limit(args) -> int:
+    from .harness.sweep import particle_limit
+
+    return particle_limit(getattr(args, "max_particles", None))
+
+
+def _check_size(cfg, args) -> None:
+    from .solver.geometry import ParticleLimitError, check_particle_limit
+
+    try:
+        check_particle_limit(cfg, _limit(args))
+    except ParticleLimitError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def cmd_run(args) -> int:
+    from .io.atomic import prepare_dir
+    from .io.runner import collect_warnings, is_run_dir, run_to_directory, warnings_note
+
     overrides = parse_set(args.set)
     for key, value in (("dx", args.dx), ("kernel", args.kernel), ("cs", args.cs), ("t_end", args.t_end)):
         if value is not None:
             overrides[key] = value
     cfg = resolve(args.case, overrides)
-    out = Path(args.out)
+    _check_size(cfg, args)  # before anything is allocated
+    out = Path(args.out).absolute()
     if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} exists and is not a directory")
-    from .io.runner import run_to_directory
+        raise UsageError(f"--out {args.out} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()):
+        if not args.replace:
+            raise UsageError(f"--out {args.out} is not empty; give --replace to replace the "
+                             "run in it, or choose a new folder")
+        if not is_run_dir(out):
+            raise UsageError(f"--out {args.out} holds files that are not a sphval run; "
+                             "refusing to replace it")
+    prepare_dir(out.parent, "--out", create=False)  # writable: fail before simulating
 
-    meta = run_to_directory(cfg, out, progress=None)
+    meta = run_to_directory(cfg, out, progress=None, replace=args.replace)
     print(f"{cfg.case}: {meta['status']} - {meta['n_fluid']} fluid + {meta['n_wall']} wall particles, "
           f"{meta['n_steps']} steps in {meta['wall_time_s']:.1f} s "
-          f"({meta['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s) -> {out}")
+          f"({meta['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s) -> {args.out}")
     if meta["status"] != "completed":
         print(f"run failed: {meta['reason']}", file=sys.stderr)
     try:
         from .validation.compare import compare_run, format_table
 
-        print(format_table(compare_run(out)))
+        with collect_warnings() as caught:
+            table = format_table(compare_run(out))
+        print(table)
+        if caught and meta["status"] == "completed":
+            print(f"compare: {warnings_note(caught)}", file=sys.stderr)
     except Exception as exc:  # the run itself is complete; a comparison problem is reported
-        print(f"compare: {exc}", file=sys.stderr)
+        print(f"compare: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+              file=sys.stderr)
     return 0 if meta["status"] == "completed" else 1
 
 
@@ -97,10 +128,20 @@ def cmd_compare(args) -> int:
 
 def cmd_bench(args) -> int:
     from .harness.bench import DEFAULT_CASES, bench_case
+    from .solver.cases import CASES
 
-    cases = DEFAULT_CASES if not args.dx else [(args.case, dx) for dx in args.dx]
+    if args.case is not None and args.case not in CASES:
+        raise UsageError(f"--case {args.case!r} is not known; allowed: {', '.join(CASES)}")
+    if args.dx:
+        cases = [(args.case or DEFAULT_CASES[0][0], dx) for dx in args.dx]
+    elif args.case is not None:
+        cases = [(args.case, CASES[args.case].defaults["dx"])]  # the preset's spacing
+    else:
+        cases = list(DEFAULT_CASES)
     overrides = parse_set(args.set)
-    resolve(args.case if args.dx else DEFAULT_CASES[0][0], overrides)  # validate early
+    for case, dx in cases:  # validate every case (and its size) before timing any
+        values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
+        _check_size(resolve(case, {**values, **overrides}), args)
     for case, dx in cases:
         row = bench_case(case, dx, steps=args.steps, overrides=overrides)
         if args.json:
@@ -113,8 +154,38 @@ def cmd_bench(args) -> int:
     return 0
 
 
+MAX_BENCH_STEPS = 100_000
+
+
+def _int_in(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {value}")
+        return value
+    return parse
+
+
+def add_max_particles(parser) -> None:
+    parser.add_argument("--max-particles", type=_int_in(1, 10**12), default=None, metavar="N",
+                        help="refuse runs above N particles (fluid + wall), estimated from the "
+                             "geometry before anything is allocated (default: "
+                             "$SPHVAL_MAX_PARTICLES or 4000000)")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage block): ``sphval: error: ...``, exit 2."""
+
+    def error(self, message):
+        self.exit(2, f"sphval: error: {self.prog.split(' ', 1)[-1] + ': ' if ' ' in self.prog else ''}"
+                     f"{message.splitlines()[0]}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sphval", description=__doc__.splitlines()[0])
+    p = _Parser(prog="sphval", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="run one case into a directory")
@@ -125,7 +196,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--t-end", type=float, dest="t_end", help="end time [s], > 0")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="any configuration field (repeatable)")
-    r.add_argument("--out", required=True, help="output directory")
+    r.add_argument("--out", required=True,
+                   help="output directory: new or empty (it appears only when the run is complete)")
+    r.add_argument("--replace", action="store_true",
+                   help="replace the earlier run in --out (only a folder holding a sphval run)")
+    add_max_particles(r)
     r.set_defaults(func=cmd_run)
 
     ls = sub.add_parser("list", help="cases, kernels, models, estimators and configuration keys")
@@ -137,11 +212,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="time full steps (particle-steps/s, peak memory)")
-    b.add_argument("--case", default="dry-bed-1")
-    b.add_argument("--dx", type=float, action="append", help="spacing(s) [m] (default: 0.0025 and 0.001)")
-    b.add_argument("--steps", type=int, default=50)
+    b.add_argument("--case", default=None,
+                   help="case to time (default: dry-bed-1 at 0.0025 and 0.001 m; a case "
+                        "without --dx is timed at its preset spacing)")
+    b.add_argument("--dx", type=float, action="append",
+                   help="spacing(s) [m] (default: 0.0025 and 0.001)")
+    b.add_argument("--steps", type=_int_in(1, MAX_BENCH_STEPS), default=50,
+                   help=f"time steps to time, 1 to {MAX_BENCH_STEPS}")
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--json", action="store_true", help="one JSON object per line")
+    add_max_particles(b)
     b.set_defaults(func=cmd_bench)
 
     _add_harness_commands(sub)
@@ -161,7 +241,18 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def main(argv=None) -> int:
+    """Run a command. Every refused input and every unusable output (a file where a folder
+    is needed, no permission, a full disk) ends in one line on stderr and exit status 2;
+    failed runs give 1; an interrupt 130. ``SPHVAL_TRACEBACK=1`` shows the traceback of an
+    unexpected error (otherwise one line and exit status 3)."""
+    from .io.atomic import OutputError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     # SIGTERM stops a command the way Ctrl-C does: sweep workers are stopped, and nothing
@@ -171,11 +262,25 @@ def main(argv=None) -> int:
         previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         return args.func(args)
-    except (ConfigError, UsageError) as exc:
-        return _fail(str(exc))
+    except (ConfigError, UsageError, OutputError) as exc:
+        return _fail(_one_line(exc))
+    except OSError as exc:  # unwritable, read-only or full output, unreadable input
+        name = exc.filename if exc.filename is not None else ""
+        what = f"{name}: " if name else ""
+        return _fail(f"{what}{exc.strerror or _one_line(exc)}")
     except KeyboardInterrupt:
         print("sphval: interrupted; unfinished runs stay pending", file=sys.stderr)
         return 130
+    except MemoryError:
+        return _fail("out of memory; use a coarser dx or a smaller --max-particles")
+    except Exception as exc:  # a bug: one line, unless asked for the traceback
+        import os
+
+        if os.environ.get("SPHVAL_TRACEBACK"):
+            raise
+        print(f"sphval: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              "(set SPHVAL_TRACEBACK=1 for the traceback)", file=sys.stderr)
+        return 3
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

@@ -4,15 +4,20 @@ Layout under the results folder (``results/`` by default)::
 
     runs/<key>/              the run directory (docs/run-format.md) plus
         run.json             key, label, experiments, status, reason, swept params
-        COMPLETE             completion marker, written last and atomically:
-                             "completed" or "failed"
-    runs/<key>.partial-<pid> a run being written (never read)
+        COMPLETE             completion marker, written last and atomically: JSON with
+                             the key, "completed" or "failed", and the size and sha256
+                             of every other file of the directory
+    runs/<key>.lock          the claim of the process running it (pid, host; O_EXCL)
+    runs/<key>.partial-<host>-<pid>  a run being written (never read)
     experiments/<name>.json  the keys and labels of an experiment's runs, in file order
     index.csv                every finished run: labels, parameters, metrics, cost
 
 The key is the first 16 hex digits of sha256 over the canonical JSON of
 ``cfg.to_dict()`` (sorted keys), ``sphval.__version__`` and :data:`SOLVER_SCHEMA`.
-A run directory without the marker is never read as complete: it is deleted and redone.
+A run directory is read only through its marker (:func:`verify_marker`): without one it
+is pending; with files that differ from what the marker vouches for (edited, truncated,
+added, removed) it is *corrupt*, reported and redone. Every delete is checked to lie
+inside ``runs/`` (:func:`sphval.io.atomic.safe_rmtree`).
 """
 
 from __future__ import annotations
@@ -20,14 +25,18 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
+import re
+import socket
+import time
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from .. import __version__
-from ..io.atomic import write_atomic, write_text_atomic
+from ..io.atomic import (OutputError, check_slug, ensure_inside, safe_rmtree, write_atomic,
+                        write_bytes, write_text_atomic)
 from ..solver.config import SimConfig
 
 SOLVER_SCHEMA = 1  # bump when the solver's results change without a version bump
@@ -35,6 +44,7 @@ MARKER = "COMPLETE"
 COMPLETED = "completed"
 FAILED = "failed"
 PENDING = "pending"
+CORRUPT = "corrupt"  # files that do not match the marker: reported and redone
 
 # configuration columns always in the index (swept parameters are added)
 INDEX_CONFIG_COLUMNS = ("case", "dx", "kernel", "cs", "turbulence", "density_diffusion",
@@ -63,6 +73,8 @@ def run_key(cfg: SimConfig | dict, version: str | None = None,
 def _pid_alive(pid: int) -> bool:
     if pid == os.getpid():
         return True
+    if pid <= 0:
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -72,6 +84,184 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+# ----------------------------------------------------------------------------- the marker
+MARKER_FORMAT = "sphval-complete/1"
+KEY_RE = re.compile(r"[0-9a-f]{16}")
+
+
+class CorruptRunError(Exception):
+    """A run directory's files do not match what its completion marker vouches for."""
+
+
+def _host() -> str:
+    return socket.gethostname()
+
+
+_DIGESTS: dict[tuple, str] = {}  # (path, size, mtime_ns) -> sha256, within one process
+
+
+def _digest(path: Path, size: int, mtime_ns: int) -> str:
+    memo = (str(path), size, mtime_ns)
+    if memo not in _DIGESTS:
+        h = hashlib.sha256()
+        with open(path, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        _DIGESTS[memo] = h.hexdigest()
+    return _DIGESTS[memo]
+
+
+def _run_files(run_dir: Path) -> dict[str, Path]:
+    """Every file of a run directory except the marker, by POSIX relative path."""
+    return {p.relative_to(run_dir).as_posix(): p for p in sorted(run_dir.rglob("*"))
+            if p.is_file() and p.name != MARKER}
+
+
+def write_marker(run_dir, key: str, status: str) -> Path:
+    """Write the completion marker, last and atomically: the run's key, its status and
+    every other file's size and sha256 (what the marker vouches for)."""
+    run_dir = Path(run_dir)
+    files = {}
+    for rel, p in _run_files(run_dir).items():
+        st = p.stat()
+        files[rel] = {"size": st.st_size, "sha256": _digest(p, st.st_size, st.st_mtime_ns)}
+    data = {"format": MARKER_FORMAT, "key": key, "status": status, "files": files}
+    return write_text_atomic(run_dir / MARKER, json.dumps(data, indent=1, sort_keys=True) + "\n")
+
+
+def verify_marker(run_dir, key: str | None = None) -> str:
+    """The status the marker records ('completed' or 'failed') after checking that the
+    marker is well-formed, names ``key``, and that the directory holds exactly the files it
+    lists with their sizes and sha256. Raises :class:`CorruptRunError` with the first
+    mismatch; FileNotFoundError when there is no marker."""
+    run_dir = Path(run_dir)
+    path = run_dir / MARKER
+    try:
+        raw = path.read_bytes()
+    except (IsADirectoryError, NotADirectoryError):
+        raise CorruptRunError(f"{MARKER} is not a file") from None
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise CorruptRunError(f"{MARKER} is not a sphval marker (unreadable)") from None
+    if (not isinstance(data, dict) or data.get("format") != MARKER_FORMAT
+            or data.get("status") not in (COMPLETED, FAILED)
+            or not isinstance(data.get("files"), dict)):
+        raise CorruptRunError(f"{MARKER} is not a sphval marker")
+    if key is not None and data.get("key") != key:
+        raise CorruptRunError(f"{MARKER} names key {data.get('key')!r}, not {key!r}")
+    listed = data["files"]
+    present = _run_files(run_dir)
+    for rel in listed:
+        if rel not in present:
+            raise CorruptRunError(f"{rel} is missing")
+    for rel, p in present.items():
+        want = listed.get(rel)
+        if not isinstance(want, dict):
+            raise CorruptRunError(f"{rel} is not part of the run")
+        st = p.stat()
+        if st.st_size != want.get("size"):
+            raise CorruptRunError(f"{rel} has {st.st_size} bytes, the run wrote {want.get('size')}")
+        if _digest(p, st.st_size, st.st_mtime_ns) != want.get("sha256"):
+            raise CorruptRunError(f"{rel} was modified after the run (sha256 differs)")
+    return data["status"]
+
+
+# ----------------------------------------------------------------------------- locks
+LOCK_STALE_S = 600.0  # a lock not refreshed for this long is stale (holders refresh every 60 s)
+LOCK_REFRESH_S = 60.0
+
+
+def _lock_text() -> str:
+    return json.dumps({"pid": os.getpid(), "host": _host(), "time": time.time()})
+
+
+def _lock_stale(path: Path, text: str | None) -> bool:
+    try:
+        age = time.time() - path.stat().st_mtime
+    except FileNotFoundError:
+        return False
+    if age > LOCK_STALE_S:
+        return True
+    try:
+        info = json.loads(text or "")
+    except json.JSONDecodeError:
+        return age > 10.0  # being written (or garbage): stale once old
+    if not isinstance(info, dict):
+        return age > 10.0
+    if info.get("host") == _host():
+        try:
+            return not _pid_alive(int(info.get("pid")))
+        except (TypeError, ValueError):
+            return age > 10.0
+    return False
+
+
+def _read_text(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8", errors="replace")
+    except (FileNotFoundError, IsADirectoryError):
+        return None
+
+
+def try_lock(path) -> bool:
+    """Create the lock file ``path`` (O_EXCL) holding this process's pid and host; break a
+    stale one (its holder's process is gone on this host, or it was not refreshed for
+    :data:`LOCK_STALE_S`). Returns False when a live holder has it."""
+    path = Path(path)
+    for _ in range(3):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            text = _read_text(path)
+            if not _lock_stale(path, text):
+                return False
+            # break it: move it to a unique name, then check we moved the one we judged
+            aside = path.with_name(f"{path.name}.stale-{_host()}-{os.getpid()}")
+            try:
+                os.rename(path, aside)
+            except FileNotFoundError:
+                continue
+            if _read_text(aside) != text:  # someone took it meanwhile: put theirs back
+                try:
+                    os.link(aside, path)
+                except FileExistsError:
+                    pass
+            aside.unlink(missing_ok=True)
+            continue
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(_lock_text())
+        return True
+    return False
+
+
+def release_lock(path) -> None:
+    """Remove ``path`` if this process holds it."""
+    path = Path(path)
+    text = _read_text(path)
+    try:
+        info = json.loads(text or "")
+    except json.JSONDecodeError:
+        return
+    if isinstance(info, dict) and info.get("pid") == os.getpid() and info.get("host") == _host():
+        path.unlink(missing_ok=True)
+
+
+@contextmanager
+def short_lock(path, timeout_s: float = 60.0):
+    """Hold the lock ``path`` for a short critical section (waits for it)."""
+    t0 = time.monotonic()
+    while not try_lock(path):
+        if time.monotonic() - t0 > timeout_s:
+            raise OutputError(f"{str(path)!r} is held by another process for more than "
+                              f"{timeout_s:.0f} s; remove it if no sphval is running")
+        time.sleep(0.05)
+    try:
+        yield
+    finally:
+        release_lock(path)
+
+
 class ResultStore:
     """Read and write the results folder."""
 
@@ -79,47 +269,67 @@ class ResultStore:
         self.root = Path(root)
         self.runs_dir = self.root / "runs"
         self.index_path = self.root / "index.csv"
+        self.corrupt: dict[str, str] = {}  # key -> reason, found by status()
 
     # ----------------------------------------------------------------- reading
     def run_dir(self, key: str) -> Path:
+        if not isinstance(key, str) or not KEY_RE.fullmatch(key):
+            raise ValueError(f"not a run key: {key!r}")
         return self.runs_dir / key
 
+    def lock_path(self, key: str) -> Path:
+        return self.runs_dir / f"{self.run_dir(key).name}.lock"
+
     def status(self, key: str) -> str:
-        """'completed', 'failed' or 'pending' (missing or without the marker)."""
-        marker = self.run_dir(key) / MARKER
+        """'completed', 'failed', 'pending' (missing or without the marker) or 'corrupt'
+        (the files do not match the marker: the reason is kept in ``self.corrupt``)."""
+        d = self.run_dir(key)
         try:
-            text = marker.read_text(encoding="utf-8").strip()
+            status = verify_marker(d, key)
         except (FileNotFoundError, NotADirectoryError):
             return PENDING
-        return FAILED if text == FAILED else COMPLETED
+        except CorruptRunError as exc:
+            self.corrupt[key] = str(exc)
+            return CORRUPT
+        except OSError as exc:
+            self.corrupt[key] = f"unreadable: {exc.strerror}"
+            return CORRUPT
+        self.corrupt.pop(key, None)
+        return status
 
     def run_info(self, key: str) -> dict:
-        path = self.run_dir(key) / "run.json"
-        try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except (FileNotFoundError, json.JSONDecodeError):
-            return {}
+        return _read_json(self.run_dir(key) / "run.json")
 
     def finished_keys(self) -> list[str]:
+        """Keys of the runs whose marker verifies (completed or failed)."""
         if not self.runs_dir.is_dir():
             return []
         return sorted(p.name for p in self.runs_dir.iterdir()
-                      if p.is_dir() and "." not in p.name and (p / MARKER).is_file())
+                      if p.is_dir() and KEY_RE.fullmatch(p.name) and (p / MARKER).is_file()
+                      and self.status(p.name) in (COMPLETED, FAILED))
+
+    # ----------------------------------------------------------------- claims
+    def claim(self, key: str) -> bool:
+        """Claim the run ``key`` for this process (a lock file beside its directory)."""
+        self.runs_dir.mkdir(parents=True, exist_ok=True)
+        return try_lock(self.lock_path(key))
+
+    def release(self, key: str) -> None:
+        release_lock(self.lock_path(key))
+
+    def claimed_by_other(self, key: str) -> bool:
+        p = self.lock_path(key)
+        text = _read_text(p)
+        return text is not None and not _lock_stale(p, text)
 
     # ----------------------------------------------------------------- writing
     def clear(self, key: str) -> None:
-        """Remove a run's directory and any stale partial directories of it."""
-        final = self.run_dir(key)
-        if final.exists():
-            shutil.rmtree(final)
+        """Remove a run's directory and its partial directories (the caller holds the
+        claim, so no other process is writing them)."""
+        safe_rmtree(self.run_dir(key), self.runs_dir)
         if self.runs_dir.is_dir():
             for p in self.runs_dir.glob(f"{key}.partial-*"):
-                try:
-                    pid = int(p.name.rsplit("-", 1)[1])
-                except ValueError:
-                    pid = -1
-                if pid == os.getpid() or not _pid_alive(pid):
-                    shutil.rmtree(p, ignore_errors=True)
+                safe_rmtree(p, self.runs_dir)
 
     def store(self, key: str, files: dict[str, bytes], info: dict,
               after_move=None) -> Path:
@@ -127,32 +337,43 @@ class ResultStore:
 
         ``files`` maps relative paths to contents; ``info`` goes into run.json and must
         hold ``status`` ('completed' or 'failed'). ``after_move(run_dir)`` runs after the
-        directory is in place and before the marker (used for metrics.json).
+        directory is in place and before the marker (used for metrics.json). On any error
+        (a full disk) the partial directory is removed and the run stays pending.
         """
         status = info.get("status")
         if status not in (COMPLETED, FAILED):
             raise ValueError(f"status must be {COMPLETED!r} or {FAILED!r}, got {status!r}")
         self.runs_dir.mkdir(parents=True, exist_ok=True)
         self.clear(key)
-        partial = self.runs_dir / f"{key}.partial-{os.getpid()}"
-        partial.mkdir()
-        for rel, data in files.items():
-            rel_path = Path(rel)
-            if rel_path.is_absolute() or ".." in rel_path.parts:
-                raise ValueError(f"bad file name in run result: {rel}")
-            target = partial / rel_path
-            target.parent.mkdir(parents=True, exist_ok=True)
-            target.write_bytes(data)
-        (partial / "run.json").write_text(json.dumps({"key": key, **info}, indent=2,
-                                                     sort_keys=True) + "\n")
+        partial = self.runs_dir / f"{key}.partial-{_host()}-{os.getpid()}"
         final = self.run_dir(key)
-        os.replace(partial, final)
-        if after_move is not None:
-            try:
-                after_move(final)
-            except Exception as exc:  # a comparison problem does not lose the run
-                write_text_atomic(final / "compare_error.txt", f"{type(exc).__name__}: {exc}\n")
-        write_text_atomic(final / MARKER, status + "\n")
+        partial.mkdir()
+        try:
+            for rel, data in files.items():
+                rel_path = Path(rel)
+                if rel_path.is_absolute() or ".." in rel_path.parts or rel_path.name == MARKER:
+                    raise ValueError(f"bad file name in run result: {rel}")
+                target = partial / rel_path
+                target.parent.mkdir(parents=True, exist_ok=True)
+                write_bytes(target, data)
+            write_bytes(partial / "run.json", (json.dumps({"key": key, **info}, indent=2,
+                                                          sort_keys=True) + "\n").encode())
+            os.replace(partial, final)
+        except BaseException:
+            safe_rmtree(partial, self.runs_dir)
+            raise
+        try:
+            if after_move is not None:
+                try:
+                    after_move(final)
+                except OSError:
+                    raise
+                except Exception as exc:  # a comparison problem does not lose the run
+                    write_text_atomic(final / "compare_error.txt", f"{type(exc).__name__}: {exc}\n")
+            write_marker(final, key, status)
+        except BaseException:
+            safe_rmtree(final, self.runs_dir)  # no marker: it would be redone anyway
+            raise
         return final
 
     def add_experiment(self, key: str, experiment: str, label: str | None = None,
@@ -162,6 +383,20 @@ class ResultStore:
         ``label``/``params``/``group`` stay those of the experiment that ran it; each
         experiment's own are kept under ``by_experiment``.
         """
+        with short_lock(self.lock_path(key)) if not self._holds(key) else nullcontext():
+            self._add_experiment(key, experiment, label, params, group)
+
+    def _holds(self, key: str) -> bool:
+        try:
+            info = json.loads(_read_text(self.lock_path(key)) or "")
+        except json.JSONDecodeError:
+            return False
+        return isinstance(info, dict) and info.get("pid") == os.getpid() and info.get("host") == _host()
+
+    def _add_experiment(self, key, experiment, label, params, group) -> None:
+        status = self.status(key)
+        if status not in (COMPLETED, FAILED):
+            return  # gone or corrupt: it is redone
         info = self.run_info(key)
         if not info:
             return
@@ -177,12 +412,13 @@ class ResultStore:
                 info["by_experiment"] = by
             write_text_atomic(self.run_dir(key) / "run.json",
                               json.dumps(info, indent=2, sort_keys=True) + "\n")
+            write_marker(self.run_dir(key), key, status)  # the marker vouches for run.json too
 
     def write_manifest(self, experiment, statuses: dict | None = None) -> Path:
         """experiments/<name>.json: the experiment's runs (key, label, group, params)."""
         d = self.root / "experiments"
         d.mkdir(parents=True, exist_ok=True)
-        path = d / f"{experiment.name}.json"
+        path = ensure_inside(d / f"{check_slug('experiment name', experiment.name)}.json", d)
         data = {
             "name": experiment.name,
             "description": experiment.description,
@@ -233,8 +469,13 @@ class ResultStore:
         return rows
 
     def write_index(self) -> Path:
-        """Rewrite index.csv (atomically) from every finished run."""
+        """Rewrite index.csv (atomically) from every finished run (one writer at a time, so
+        concurrent sweeps cannot drop each other's runs)."""
         self.root.mkdir(parents=True, exist_ok=True)
+        with short_lock(self.root / ".index.lock"):
+            return self._write_index()
+
+    def _write_index(self) -> Path:
         rows = self.index_rows()
         columns = (["key", "label", "experiment", "group", "status", "reason"]
                    + list(INDEX_CONFIG_COLUMNS) + ["max_escaped"] + list(METRIC_COLUMNS)
@@ -249,7 +490,7 @@ class ResultStore:
 def _read_json(path: Path) -> dict:
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (FileNotFoundError, json.JSONDecodeError):
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return {}
     return data if isinstance(data, dict) else {}
 

@@ -89,15 +89,30 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
             failures.append(f"{r.label}: run {status}" + (f" ({info.get('reason')})"
                                                            if info.get("reason") else ""))
             continue
-        if esc is None or esc > th["max_escaped"]:
+        if not isinstance(esc, (int, float)) or esc > th["max_escaped"]:
             failures.append(f"{r.label}: {esc} escaped particles (allowed {th['max_escaped']})")
-        curves.append((r, front_curve(d)))
+        try:
+            curve = front_curve(d)
+        except (OSError, ValueError, KeyError, TypeError, pd.errors.ParserError,
+                pd.errors.EmptyDataError) as exc:  # a run whose files cannot give Z(T)
+            failures.append(f"{r.label}: no front curve ({type(exc).__name__}: "
+                            f"{str(exc).splitlines()[0] if str(exc) else 'unreadable'})")
+            continue
+        if len(curve[0]) < 2 or not np.isfinite(curve[1]).any():
+            failures.append(f"{r.label}: no front curve (fewer than 2 finite samples)")
+            continue
+        curves.append((r, curve))
 
     lines.append("")
     lines.append(f"self-convergence of Z(T) (default estimator), RMS over "
                  f"0 <= T <= {th['t_max_T']:g}:")
+    diffs = None
     if len(curves) == len(runs) and len(runs) >= 3:
-        _, diffs = self_convergence([c for _, c in curves], th["t_max_T"], int(th["n_grid"]))
+        try:
+            _, diffs = self_convergence([c for _, c in curves], th["t_max_T"], int(th["n_grid"]))
+        except ValueError as exc:
+            failures.append(f"self-convergence: {exc}")
+    if diffs is not None:
         for i, e in enumerate(diffs):
             a, b = curves[i][0], curves[i + 1][0]
             lines.append(f"  e{i + 1} = |Z(dx={a.cfg.dx:g}) - Z(dx={b.cfg.dx:g})| = {e:.4f}")
@@ -123,7 +138,7 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
                  f"resolution (estimator {finest.get('estimator', '?')}, after the best time "
                  f"shift {_s(finest.get('best_shift_T'))} in T): RMS dZ = {_s(rms)} "
                  f"(limit {limit:g}; unshifted {_s(finest.get('front_rms_Z'))})")
-    if rms is None:
+    if not isinstance(rms, (int, float)) or isinstance(rms, bool):
         failures.append("no shifted front error at the finest resolution")
     elif not rms < limit:
         failures.append(f"shifted RMS front error {rms:.3f} >= {limit:g}")
@@ -138,12 +153,15 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
 
 
 def run_check(name: str, results="results", jobs: int | None = None,
-              progress: bool | None = None) -> int:
+              progress: bool | None = None, max_particles: int | None = None) -> int:
+    from ..io.atomic import prepare_dir
     from .experiments import load_experiment
-    from .sweep import run_sweep
+    from .sweep import plan, run_sweep
 
-    exp = load_experiment(name)  # validates the [check] table too
-    run_sweep(exp, results, jobs=jobs, progress=progress)
+    exp = load_experiment(name)  # validates the [check] table (types and ranges) too
+    plan(exp, ResultStore(results), max_particles=max_particles)  # size: before writing
+    prepare_dir(results, "--results")
+    run_sweep(exp, results, jobs=jobs, progress=progress, max_particles=max_particles)
     passed, text = evaluate(exp, results)
     print(text)
     return 0 if passed else 1
@@ -151,9 +169,10 @@ def run_check(name: str, results="results", jobs: int | None = None,
 
 def _read(path: Path) -> dict:
     try:
-        return json.loads(Path(path).read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return {}
+    return data if isinstance(data, dict) else {}
 
 
 def _s(v, spec: str = ".3f") -> str:

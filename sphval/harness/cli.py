@@ -31,6 +31,18 @@ def _report_out(out) -> Path:
     return Path(out) if out else Path(DEFAULT_REPORTS)
 
 
+def _results_dir(path, create: bool) -> Path:
+    """``--results``: a folder (created when ``create``); one-line error otherwise."""
+    from ..io.atomic import OutputError, prepare_dir
+
+    p = Path(path)
+    if not create:
+        if p.exists() and not p.is_dir():
+            raise OutputError(f"--results {str(p)!r} exists and is not a directory")
+        return p
+    return prepare_dir(p, "--results")
+
+
 def cmd_sweep(args) -> int:
     from .experiments import load_experiment
     from .sweep import build_report_if_available, format_plan, plan, run_sweep
@@ -45,8 +57,9 @@ def cmd_sweep(args) -> int:
     if args.dry_run:
         import os
 
+        _results_dir(args.results, create=False)
         planned = plan(exp, ResultStore(args.results), force=args.force,
-                       retry_failed=args.retry_failed)
+                       retry_failed=args.retry_failed, max_particles=args.max_particles)
         print(format_plan(exp, planned, jobs or os.cpu_count() or 1))
         return 0
     if args.scheduler:
@@ -56,16 +69,25 @@ def cmd_sweep(args) -> int:
             from ..solver.config import ConfigError
 
             raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
+        from .sweep import check_scheduler
+
+        check_scheduler(args.scheduler)  # a bad address or no scheduler: nothing written
+    # the particle limit and the results folder are checked before anything is written
+    plan(exp, ResultStore(args.results), max_particles=args.max_particles)
+    _results_dir(args.results, create=True)
     counts = run_sweep(exp, args.results, jobs=jobs, scheduler=args.scheduler, force=args.force,
-                       retry_failed=args.retry_failed)
+                       retry_failed=args.retry_failed, max_particles=args.max_particles)
+    extra = "".join(f", {counts[k]} {what}" for k, what in
+                    (("corrupt", "corrupt (redone)"), ("elsewhere", "by another sweep"))
+                    if counts.get(k))
     print(f"sweep {exp.name}: {len(exp.runs)} runs - {counts['cached']} cached, "
-          f"{counts['completed']} completed, {counts['failed']} failed -> "
+          f"{counts['completed']} completed, {counts['failed']} failed{extra} -> "
           f"{Path(args.results) / 'index.csv'}")
     if not args.no_report:
         try:
             path = build_report_if_available(exp.name, args.results, _report_out(None))
         except Exception as exc:  # the results are cached; a report problem is reported
-            print(f"report: {type(exc).__name__}: {exc}", file=sys.stderr)
+            print(f"report: {type(exc).__name__}: {exc}".splitlines()[0], file=sys.stderr)
             return 1
         if path is not None:
             print(f"report: {path}")
@@ -75,10 +97,14 @@ def cmd_sweep(args) -> int:
 def cmd_check(args) -> int:
     from .check import run_check
 
-    return run_check(args.experiment, args.results, jobs=args.jobs)
+    return run_check(args.experiment, args.results, jobs=args.jobs,
+                     max_particles=args.max_particles)
 
 
 def cmd_report(args) -> int:
+    from ..io.atomic import OutputError, check_slug, prepare_dir
+
+    check_slug("report", args.experiment)
     try:
         from ..report import build_report
     except ImportError as exc:
@@ -86,12 +112,22 @@ def cmd_report(args) -> int:
         print(f"sphval: error: the report module (sphval.report) is not available: {msg}",
               file=sys.stderr)
         return 2
-    path = build_report(args.experiment, args.results, _report_out(args.out))
+    results = _results_dir(args.results, create=False)
+    manifest = results / "experiments" / f"{args.experiment}.json"
+    if not manifest.is_file():  # an experiment never swept into RESULTS: not an empty report
+        swept = sorted(p.stem for p in (results / "experiments").glob("*.json")) \
+            if (results / "experiments").is_dir() else []
+        raise OutputError(f"no experiment {args.experiment!r} in {str(results)!r} (swept there: "
+                          f"{', '.join(swept) or 'none'}); run `sphval sweep {args.experiment}` first")
+    out = prepare_dir(_report_out(args.out), "--out")
+    path = build_report(args.experiment, results, out)
     print(path)
     return 0
 
 
 def add_commands(subparsers) -> None:
+    from ..cli import add_max_particles
+
     s = subparsers.add_parser("sweep", help="run an experiment's runs into the result cache")
     s.add_argument("experiment", metavar="NAME_OR_PATH",
                    help="experiments/NAME.toml or a path to an experiment file")
@@ -105,12 +141,14 @@ def add_commands(subparsers) -> None:
     s.add_argument("--force", action="store_true", help="rerun every run, cached or not")
     s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed")
     s.add_argument("--no-report", action="store_true", help="do not build the report at the end")
+    add_max_particles(s)
     s.set_defaults(func=cmd_sweep)
 
     c = subparsers.add_parser("check", help="run (or reuse) an experiment and apply its pass/fail gate")
     c.add_argument("experiment", metavar="NAME", help="experiment with a [check] table, e.g. ci")
     c.add_argument("--results", default=DEFAULT_RESULTS)
     c.add_argument("--jobs", type=_positive_int, default=None)
+    add_max_particles(c)
     c.set_defaults(func=cmd_check)
 
     r = subparsers.add_parser("report", help="build the report of a swept experiment")

@@ -24,11 +24,13 @@ Identical runs (same cache key) produced by two groups are run once.
 from __future__ import annotations
 
 import itertools
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..io.atomic import is_slug
 from ..solver.config import FIELDS, ConfigError, SimConfig, resolve
 
 if sys.version_info >= (3, 11):
@@ -43,6 +45,9 @@ GROUP_KEYS = ("label", "description", "base", "product", "zip")
 # [check] keys read by sphval.harness.check (value types)
 CHECK_KEYS = {"max_escaped": int, "t_max_T": float, "n_grid": int,
               "max_front_rms_Z_shifted": float, "require_decreasing": bool}
+# allowed ranges of the numeric [check] values (closed), checked when the file is loaded
+CHECK_RANGES = {"max_escaped": (0, 10**9), "t_max_T": (1e-6, 1e3), "n_grid": (2, 10**6),
+                "max_front_rms_Z_shifted": (1e-9, 1e3)}
 
 
 @dataclass(frozen=True)
@@ -146,6 +151,11 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     exp_name = data.get("name", name)
     if not isinstance(exp_name, str) or not exp_name.strip():
         raise ConfigError(f"{where}: 'name' must be a non-empty string")
+    if not is_slug(exp_name):  # it names files: results/experiments/NAME.json, reports/NAME/
+        raise ConfigError(f"{where}: name {exp_name!r} is not a valid experiment name: use "
+                          "1-64 letters, digits, '-', '_' or '.', starting with a letter or "
+                          "digit (no '/', '..' or spaces)" + ("" if "name" in data else
+                                                              "; set name = \"...\" in the file"))
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"{where}: 'description' must be a string")
@@ -161,6 +171,11 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
             and (want is float or float(value).is_integer()))
         if not ok:
             raise ConfigError(f"{where}.check.{key}={value!r} is not a valid {want.__name__}")
+        if key in CHECK_RANGES:
+            lo, hi = CHECK_RANGES[key]
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise ConfigError(f"{where}.check.{key}={value!r} is out of range; allowed "
+                                  f"[{lo:g}, {hi:g}]")
 
     if "groups" in data:
         if "product" in data or "zip" in data:
@@ -195,7 +210,12 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     resolved = []
     for glabel, values, axis_keys, gwhere in raw:
         values = dict(values)
-        case = values.pop("case", FIELDS["case"].default)
+        if "case" not in values:  # no silent default preset: a file must say what it runs
+            raise ConfigError(f"{gwhere}: no case given; set case in [base] (e.g. "
+                              "case = \"dry-bed-1\"), a group's base, or an axis")
+        case = values.pop("case")
+        if not isinstance(case, str):
+            raise ConfigError(f"{gwhere}: case={case!r} is not a case name")
         try:
             cfg = resolve(str(case), values)
         except ConfigError as exc:
@@ -268,6 +288,8 @@ def load_experiment(name_or_path) -> Experiment:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML (not UTF-8 text: byte {exc.start})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
     return parse_experiment(data, path.stem, path)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 import tempfile
 import time
@@ -21,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cache import COMPLETED, FAILED, PENDING, ResultStore
+from .cache import (COMPLETED, CORRUPT, FAILED, LOCK_REFRESH_S, MARKER, PENDING,
+                    ResultStore)
 from ..solver.config import ConfigError, SimConfig, from_dict
 from .experiments import Experiment, RunSpec
 
@@ -55,11 +57,29 @@ def estimate_steps(cfg: SimConfig) -> int:
 
 
 def estimate_particles(cfg: SimConfig) -> tuple[int, int]:
-    from ..solver.geometry import initial_state
+    """(fluid, wall) particle counts from the geometry, without allocating the lattice."""
+    from ..solver.geometry import estimate_particle_count
 
-    init = initial_state(cfg)
-    n = init.position.shape[1]
-    return init.n_fluid, n - init.n_fluid
+    return estimate_particle_count(cfg)
+
+
+def particle_limit(value: int | None = None) -> int:
+    """The particle limit: ``value`` (``--max-particles``), else the environment variable
+    ``SPHVAL_MAX_PARTICLES``, else :data:`sphval.solver.geometry.DEFAULT_MAX_PARTICLES`."""
+    from ..solver.geometry import DEFAULT_MAX_PARTICLES
+
+    if value is not None:
+        return int(value)
+    text = os.environ.get("SPHVAL_MAX_PARTICLES")
+    if text is None or not text.strip():
+        return DEFAULT_MAX_PARTICLES
+    try:
+        limit = int(float(text))
+    except ValueError:
+        limit = 0
+    if limit < 1 or str(limit) != text.strip() and float(text) != limit:
+        raise ConfigError(f"SPHVAL_MAX_PARTICLES={text!r} is not a positive integer")
+    return limit
 
 
 @dataclass
@@ -172,11 +192,20 @@ class Planned:
 
 
 def plan(experiment: Experiment, store: ResultStore, force: bool = False,
-         retry_failed: bool = False) -> list[Planned]:
+         retry_failed: bool = False, max_particles: int | None = None) -> list[Planned]:
+    """Each run's cached state, estimate and whether it is to run. Raises ConfigError
+    (before anything is allocated or written) if a run exceeds the particle limit."""
+    from ..solver.geometry import ParticleLimitError, check_particle_limit
+
+    limit = particle_limit(max_particles)
     out = []
     for run in experiment.runs:
+        try:
+            check_particle_limit(run.cfg, limit, what=f"run {run.label!r}")
+        except ParticleLimitError as exc:
+            raise ConfigError(str(exc)) from None
         state = store.status(run.key)
-        todo = force or state == PENDING or (state == FAILED and retry_failed)
+        todo = force or state in (PENDING, CORRUPT) or (state == FAILED and retry_failed)
         out.append(Planned(run, state, estimate(run.cfg), todo))
     return out
 
@@ -262,15 +291,63 @@ class SweepProgress:
 
 
 # ----------------------------------------------------------------------------- executors
+SCHEDULER_TIMEOUT_S = 5.0  # connect and handshake timeout of --scheduler
+_ADDRESS = re.compile(r"(?:(?P<proto>tcp|tls)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)"
+                      r":(?P<port>[0-9]{1,5})")
+
+
+def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+    """Refuse an address that is not ``[tcp://|tls://]HOST:PORT``, a host that does not
+    answer within ``timeout_s``, and (tcp) a server that is not a Dask scheduler: a Dask
+    scheduler greets a new connection with a length-prefixed handshake frame, so the first
+    8 bytes must arrive promptly and hold a small length (a web server sends nothing, or
+    text whose bytes read as an absurd length)."""
+    import socket
+    import struct
+
+    if address.startswith("inproc://") and len(address) > len("inproc://"):
+        return  # a scheduler inside this process (tests, notebooks): nothing to probe
+    m = _ADDRESS.fullmatch(address.strip())
+    if not m or not 1 <= int(m["port"]) <= 65535:
+        raise ConfigError(f"--scheduler {address!r} is not a Dask scheduler address; expected "
+                          "tcp://HOST:PORT (or tls://HOST:PORT, inproc://...)")
+    host = m["host"].strip("[]")
+    try:
+        sock = socket.create_connection((host, int(m["port"])), timeout=timeout_s)
+    except OSError as exc:
+        why = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ConfigError(f"--scheduler {address!r}: cannot connect ({why})") from None
+    try:
+        if m["proto"] == "tls":
+            return  # TLS speaks first from the client; dask checks the rest
+        sock.settimeout(timeout_s)
+        head = b""
+        try:
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except (TimeoutError, OSError):
+            pass
+        n = struct.unpack("<Q", head)[0] if len(head) == 8 else 0
+        if not 0 < n < (1 << 24):
+            raise ConfigError(f"--scheduler {address!r} is not a Dask scheduler (no Dask "
+                              f"handshake within {timeout_s:g} s)")
+    finally:
+        sock.close()
+
+
 def dask_client(address: str):
     try:
         from dask.distributed import Client
     except ImportError:
         raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
+    check_scheduler(address)
     try:
-        return Client(address, timeout="10s")
-    except (OSError, TimeoutError) as exc:
-        raise ConfigError(f"cannot connect to the Dask scheduler at {address!r}: {exc}") from None
+        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S * 2:g}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ConfigError(f"--scheduler {address!r}: cannot connect ({exc})") from None
 
 
 class _Result:
@@ -321,13 +398,32 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
     return result["status"]
 
 
+def _heartbeat(store: ResultStore, held: set, stop) -> None:
+    """Refresh the mtime of this sweep's locks so other sweeps see them as live."""
+    while not stop.wait(LOCK_REFRESH_S):
+        for key in list(held):
+            try:
+                os.utime(store.lock_path(key))
+            except OSError:
+                pass
+
+
 def run_sweep(experiment: Experiment, results="results", jobs: int | None = None,
               scheduler: str | None = None, force: bool = False, retry_failed: bool = False,
-              progress: bool | None = None, log=None) -> dict:
-    """Run every run of ``experiment`` that is not cached; returns counts per outcome."""
+              progress: bool | None = None, log=None, max_particles: int | None = None) -> dict:
+    """Run every run of ``experiment`` that is not cached; returns counts per outcome.
+
+    Each run is claimed with a lock file before it starts (:meth:`ResultStore.claim`), so
+    sweeps running at the same time into one results folder share the work: a run another
+    live sweep holds is waited for and counted under ``elsewhere`` once it is done.
+    """
+    import threading
+
     store = ResultStore(results)
     jobs = jobs or os.cpu_count() or 1
-    planned = plan(experiment, store, force=force, retry_failed=retry_failed)
+    t_start = time.time()
+    planned = plan(experiment, store, force=force, retry_failed=retry_failed,
+                   max_particles=max_particles)
     todo = sorted([p for p in planned if p.todo], key=lambda p: -p.est.particle_steps)
     client = pool = None
     if scheduler and todo:
@@ -335,66 +431,118 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
     store.root.mkdir(parents=True, exist_ok=True)
     store.write_manifest(experiment)
     for p in planned:
+        if p.state == CORRUPT:
+            sys.stderr.write(f"sphval: redoing corrupt run {p.run.label} ({p.run.key}): "
+                             f"{store.corrupt.get(p.run.key, 'files differ from its marker')}\n")
         if not p.todo:
             store.add_experiment(p.run.key, experiment.name, p.run.label, p.run.params,
                                  p.run.group)
-    counts = {"cached": len(planned) - len(todo), COMPLETED: 0, FAILED: 0}
+    counts = {"cached": len(planned) - len(todo), COMPLETED: 0, FAILED: 0,
+              "corrupt": sum(p.state == CORRUPT for p in planned), "elsewhere": 0}
     if not todo:
         store.write_index()
         return counts
 
     prog = SweepProgress(experiment.name, todo, jobs if not scheduler else len(todo),
                          enabled=progress)
+    held: set[str] = set()
+    stop = threading.Event()
+    beat = threading.Thread(target=_heartbeat, args=(store, held, stop), daemon=True,
+                            name="sphval-lock-heartbeat")
+    beat.start()
+
+    def done_elsewhere(p: Planned) -> str | None:
+        """After claiming: the run's status if another sweep finished it during this one."""
+        st = store.status(p.run.key)
+        if st not in (COMPLETED, FAILED):
+            return None
+        try:
+            newer = (store.run_dir(p.run.key) / MARKER).stat().st_mtime >= t_start
+        except OSError:
+            newer = False
+        if newer or not (force or (st == FAILED and retry_failed)):
+            return st
+        return None
+
+    def record(p: Planned, status: str) -> None:
+        counts[status] += 1
+        prog.finished(p, status)
+        if log:
+            log(f"{p.run.label}: {status}")
+
     try:
         if client is not None:
+            limit = len(todo)
             submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label,  # noqa: E731
                                              key=f"sphval-{p.run.key}-{os.getpid()}", pure=False)
         elif jobs > 1 and len(todo) > 1:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor
 
-            pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)),
-                                       mp_context=mp.get_context("spawn"),
+            limit = min(jobs, len(todo))
+            pool = ProcessPoolExecutor(max_workers=limit, mp_context=mp.get_context("spawn"),
                                        initializer=_exit_when_orphaned)
             submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
         else:
-            submit = None  # in-process, one at a time
+            limit = 1  # in-process, one at a time (the call runs inside submit)
+            submit = lambda p: _Result(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
 
-        if submit is None:
-            for p in todo:
-                prog.update(force=True)
-                status = _finish(store, experiment, p, simulate_run(p.run.cfg.to_dict(), p.run.label))
-                counts[status] += 1
-                prog.finished(p, status)
-                if log:
-                    log(f"{p.run.label}: {status}")
-        else:
-            pending = {submit(p): p for p in todo}
-            while pending:
-                done = [f for f in pending if f.done()]
-                if not done:
-                    prog.update()
-                    time.sleep(0.1)
+        queue = list(todo)
+        waiting: list[Planned] = []  # claimed by another live sweep
+        in_flight: dict = {}
+        last_wait_check = 0.0
+        while queue or in_flight or waiting:
+            busy = False
+            while queue and len(in_flight) < limit:
+                p = queue.pop(0)
+                if not store.claim(p.run.key):
+                    waiting.append(p)
                     continue
-                for f in done:
-                    p = pending.pop(f)
-                    try:
-                        result = f.result()
-                    except Exception as exc:  # the worker process itself died
-                        result = {"status": FAILED, "files": {},
-                                  "reason": f"worker error: {type(exc).__name__}: {exc}".splitlines()[0]}
-                    status = _finish(store, experiment, p, result)
-                    counts[status] += 1
-                    prog.finished(p, status)
-                    if log:
-                        log(f"{p.run.label}: {status}")
-    except BaseException:  # Ctrl-C / SIGTERM: unfinished runs stay pending, workers stop now
+                held.add(p.run.key)
+                st = done_elsewhere(p)
+                if st is not None:
+                    store.add_experiment(p.run.key, experiment.name, p.run.label,
+                                         p.run.params, p.run.group)
+                    store.release(p.run.key)
+                    held.discard(p.run.key)
+                    counts["elsewhere"] += 1
+                    if st == FAILED:
+                        counts[FAILED] += 1
+                    continue
+                prog.update(force=True)
+                in_flight[submit(p)] = p
+                busy = True
+            for f in [f for f in in_flight if f.done()]:
+                p = in_flight.pop(f)
+                try:
+                    result = f.result()
+                except Exception as exc:  # the worker process itself died
+                    result = {"status": FAILED, "files": {},
+                              "reason": f"worker error: {type(exc).__name__}: {exc}".splitlines()[0]}
+                status = _finish(store, experiment, p, result)
+                store.release(p.run.key)
+                held.discard(p.run.key)
+                record(p, status)
+                busy = True
+            if waiting and time.monotonic() - last_wait_check > 0.5:
+                last_wait_check = time.monotonic()
+                free = [p for p in waiting if not store.claimed_by_other(p.run.key)]
+                for p in free:
+                    waiting.remove(p)
+                queue = free + queue  # claimed again, and skipped if it is done
+            if not busy:
+                prog.update()
+                time.sleep(0.1)
+    except BaseException:  # Ctrl-C / SIGTERM / full disk: unfinished runs stay pending
         if pool is not None:
             _terminate_workers(pool)
             pool.shutdown(wait=False, cancel_futures=True)
             pool = None
         raise
     finally:
+        stop.set()
+        for key in list(held):
+            store.release(key)
         prog.close()
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)

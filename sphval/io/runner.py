@@ -1,7 +1,8 @@
 """Run a configuration into a directory: config.json, meta.json, timeseries.csv, snapshots.
 
-See ``docs/run-format.md`` for the layout. Files are written to temporary names and moved
-into place, so a reader never sees a half-written file.
+See ``docs/run-format.md`` for the layout. The directory is built in a hidden sibling and
+renamed into place when complete (:func:`sphval.io.atomic.replace_dir`), so a reader never
+sees a half-written run, and an earlier run is never mixed with a new one.
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ from __future__ import annotations
 import json
 import platform
 import subprocess
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +19,7 @@ import pandas as pd
 import scipy
 
 from .. import __version__
-from .atomic import write_atomic, write_text_atomic
+from .atomic import replace_dir, write_atomic, write_text_atomic
 from ..solver.config import SimConfig
 from ..solver.simulation import Progress, SimulationResult, simulate
 
@@ -117,32 +120,88 @@ def result_meta(result: SimulationResult) -> dict:
     return meta
 
 
+@contextmanager
+def collect_warnings():
+    """Record the RuntimeWarnings (NumPy/SciPy overflow, invalid value...) raised inside
+    the block instead of printing them; yields a list that holds, at the end, one
+    ``"message (module)"`` line per distinct warning with its count."""
+    seen: dict[str, int] = {}
+    out: list[str] = []
+
+    def count(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RuntimeWarning):
+            text = f"{message} ({Path(str(filename)).parent.name or '?'})"
+            seen[text] = seen.get(text, 0) + 1
+        else:  # other warnings are shown as usual
+            previous(message, category, filename, lineno, file, line)
+
+    with warnings.catch_warnings():
+        previous = warnings.showwarning
+        warnings.simplefilter("always", RuntimeWarning)
+        warnings.showwarning = count  # counted, not stored: a blow-up may warn every step
+        try:
+            yield out
+        finally:
+            out.extend(f"{t} x{n}" if n > 1 else t for t, n in seen.items())
+
+
+def warnings_note(lines: list[str], limit: int = 3) -> str:
+    """One short clause naming the captured warnings."""
+    shown = "; ".join(lines[:limit]) + (f"; +{len(lines) - limit} more" if len(lines) > limit else "")
+    return f"numerical warnings: {shown}"
+
+
+# every entry a run directory may hold: --replace replaces only a folder made of these
+RUN_ENTRIES = frozenset({"config.json", "meta.json", "timeseries.csv", "metrics.json",
+                         "snapshots", "error.txt", "compare_error.txt", "run.json", "COMPLETE"})
+
+
+def is_run_dir(path) -> bool:
+    """True if ``path`` is a folder holding a sphval run (config.json) and nothing else."""
+    p = Path(path)
+    try:
+        names = {q.name for q in p.iterdir()}
+    except OSError:
+        return False
+    return "config.json" in names and names <= RUN_ENTRIES
+
+
 def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
-                     label: str | None = None) -> dict:
+                     label: str | None = None, replace: bool = False) -> dict:
     """Simulate ``cfg`` and write its run directory; returns meta.json's content.
 
-    The configuration is written first (so a crashed run can be traced), the time series
-    and meta.json last.
+    The directory is built in a hidden sibling and renamed to ``out_dir`` only when every
+    file is written: a crash or Ctrl-C leaves no run behind, never a mixture. ``out_dir`` must not exist or be empty; with
+    ``replace`` it may hold an earlier run (:func:`is_run_dir`), which is swapped out only
+    when the new one is complete. RuntimeWarnings of the solver are recorded in
+    meta.json (``warnings``) and named in a failed run's reason, never printed.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "config.json", cfg.to_json() + "\n")
-    snaps = out / "snapshots"
 
-    vtk_times: dict[int, float] = {}
+    def build(tmp: Path) -> dict:
+        write_text_atomic(tmp / "config.json", cfg.to_json() + "\n")
+        snaps = tmp / "snapshots"
+        vtk_times: dict[int, float] = {}
 
-    def on_snapshot(index, state, pressure, kind):
-        save_snapshot(snaps, index, state, pressure, kind, cfg)
-        if cfg.dim == 3:  # ParaView-ready copies of the 3D snapshots
-            save_vtk_snapshot(snaps, index, state, pressure, kind)
-            vtk_times[index] = float(state.t)
+        def on_snapshot(index, state, pressure, kind):
+            save_snapshot(snaps, index, state, pressure, kind, cfg)
+            if cfg.dim == 3:  # ParaView-ready copies of the 3D snapshots
+                save_vtk_snapshot(snaps, index, state, pressure, kind)
+                vtk_times[index] = float(state.t)
 
-    prog = Progress(cfg.t_end, label or cfg.case, enabled=progress)
-    result = simulate(cfg, on_snapshot=on_snapshot, progress=prog)
-    if vtk_times:
-        write_pvd(snaps, vtk_times)
-    frame = pd.DataFrame(result.rows)
-    write_atomic(out / "timeseries.csv", lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
-    meta = result_meta(result)
-    write_text_atomic(out / "meta.json", json.dumps(meta, indent=2, sort_keys=True) + "\n")
-    return meta
+        prog = Progress(cfg.t_end, label or cfg.case, enabled=progress)
+        with collect_warnings() as caught:
+            result = simulate(cfg, on_snapshot=on_snapshot, progress=prog)
+        if vtk_times:
+            write_pvd(snaps, vtk_times)
+        frame = pd.DataFrame(result.rows)
+        write_atomic(tmp / "timeseries.csv",
+                     lambda t: frame.to_csv(t, index=False, float_format="%.9g"))
+        meta = result_meta(result)
+        meta["warnings"] = caught
+        if caught and meta["status"] != "completed":
+            meta["reason"] = f"{meta['reason'] or meta['status']} ({warnings_note(caught)})"
+        write_text_atomic(tmp / "meta.json", json.dumps(meta, indent=2, sort_keys=True) + "\n")
+        return meta
+
+    return replace_dir(out, build, root=out.parent, replace_ok=is_run_dir if replace else None)

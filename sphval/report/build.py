@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import shutil
 import time
 from datetime import datetime, timezone
 from pathlib import Path
 
 from ..solver.config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
 from ..validation.reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
+from ..io.atomic import check_slug, replace_dir
 from ..io.runner import environment
 from . import figures as F
 from .analysis import (
@@ -553,10 +553,15 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
     """
     t0 = time.perf_counter()
     results_dir = Path(results_dir)
-    report_dir = Path(out_dir) / name
-    report_dir.mkdir(parents=True, exist_ok=True)
-    if (report_dir / "figures").is_dir():
-        shutil.rmtree(report_dir / "figures")
+    # built in a temporary sibling and swapped in when complete: a failed build keeps the
+    # last good report; only a folder holding a sphval report is ever replaced
+    target = Path(out_dir) / check_slug("report name", name)
+    replace_dir(target, lambda tmp: _build_into(tmp, name, results_dir, t0), root=out_dir,
+                replace_ok=lambda d: {p.name for p in d.iterdir()} <= {"index.html", "figures"})
+    return target / "index.html"
+
+
+def _build_into(report_dir: Path, name: str, results_dir: Path, t0: float) -> Path:
     fw = F.FigureWriter(report_dir)
     completed, failed, unfinished = scan_runs(results_dir, name)
     axes = sweep_axes(completed + failed)
@@ -618,7 +623,5 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
              + ". Figures are PNG with an SVG beside each ([vector] links).</p>")
     text = page(f"sphval report: {name}", build_line, sections, intro)
     index = report_dir / "index.html"
-    tmp = index.with_name("index.html.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(index)
+    index.write_text(text, encoding="utf-8")
     return index

@@ -145,7 +145,8 @@ class Run:
     def matches_martin_moyce(self) -> bool:
         """True when the run's n^2 matches the Martin & Moyce series (n^2 = 2)."""
         try:
-            check_conventions(load_reference(PRIMARY_FRONT_REFERENCE), self.n2)
+            check_conventions(load_reference(PRIMARY_FRONT_REFERENCE), self.n2,
+                              downstream_depth=self.h1)
         except (ReferenceMismatchError, KeyError, ValueError, FileNotFoundError):
             return False
         return True

@@ -146,10 +146,18 @@ def coerce(key: str, value: Any) -> Any:
     if key not in FIELDS:
         raise ConfigError(f"unknown configuration key {key!r}; run `sphval list` for the allowed keys")
     default = FIELDS[key].default
+    if isinstance(value, bool) and not isinstance(default, bool):
+        # TOML `dx = true` would otherwise be taken as 1.0
+        raise ConfigError(f"{key}={value!r} is not a valid {type(default).__name__}")
     try:
         if isinstance(default, bool):
             if isinstance(value, str):
-                return value.strip().lower() in ("1", "true", "yes", "on")
+                text = value.strip().lower()
+                if text not in ("1", "true", "yes", "on", "0", "false", "no", "off"):
+                    raise ValueError
+                return text in ("1", "true", "yes", "on")
+            if not isinstance(value, (bool, int)):
+                raise ValueError
             return bool(value)
         if isinstance(default, int):
             if isinstance(value, float) and not value.is_integer():
@@ -160,9 +168,13 @@ def coerce(key: str, value: Any) -> Any:
         if isinstance(default, tuple):
             if isinstance(value, str):
                 value = [v for v in value.replace(";", ",").split(",") if v.strip()]
+            if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) for v in value):
+                raise ValueError
             return tuple(float(v) for v in value)
-        return str(value)
-    except (TypeError, ValueError):
+        if not isinstance(value, str):
+            raise ValueError  # a name (kernel, case, ...) must be text
+        return value
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(f"{key}={value!r} is not a valid {type(default).__name__}") from None
 
 
@@ -197,6 +209,10 @@ def validate(cfg: SimConfig) -> SimConfig:
         if value not in allowed:
             raise ConfigError(f"{name}={value!r} is not known; allowed: {', '.join(allowed)}")
 
+    for name, f in FIELDS.items():  # NaN or inf in any number (ranges are checked below)
+        v = getattr(cfg, name)
+        if isinstance(f.default, float) and not math.isfinite(v):
+            raise ConfigError(f"{name}={v!r} is not a finite number")
     choice("case", cfg.case, CASES)
     choice("kernel", cfg.kernel, KERNELS)
     choice("turbulence", cfg.turbulence, TURBULENCE_MODELS)
@@ -260,6 +276,11 @@ def resolve(case: str, overrides: dict[str, Any] | None = None) -> SimConfig:
         raise ConfigError(f"unknown case {case!r}; allowed: {', '.join(CASES)}")
     values = dict(CASES[case].defaults)
     values["case"] = case
+    other = (overrides or {}).get("case", case)
+    if other != case:
+        # the geometry comes from the preset: a different `case` would relabel it
+        raise ConfigError(f"case={other!r} cannot override the preset {case!r}: give the case "
+                          "itself (`sphval run CASE`, or `case` in an experiment)")
     for key, value in (overrides or {}).items():
         values[key] = coerce(key, value)
     for key in values:

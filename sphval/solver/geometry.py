@@ -184,3 +184,88 @@ def initial_state(cfg: SimConfig) -> InitialState:
     mass = np.full(n, cfg.rho0 * cfg.dx**cfg.dim)
     kind = np.concatenate([np.full(fluid.shape[1], FLUID, dtype=np.int8), wall_kind])
     return InitialState(pos, density, mass, fluid.shape[1], kind)
+
+
+# ----------------------------------------------------------------------------- size
+# Refuse a run whose lattice would exceed this many particles (fluid + wall) unless the
+# caller raises the limit (``--max-particles`` / ``SPHVAL_MAX_PARTICLES``). 4 million is
+# ~20x the largest run of the shipped experiments (paper.toml's 3D run at dx = 0.01 m)
+# and, at the ~1.5 kB per particle a 3D run holds (positions, pair lists, work arrays),
+# about 6 GB: more than the reference machine has to spare.
+DEFAULT_MAX_PARTICLES = 4_000_000
+
+_EXACT_AXIS = 1_000_000  # axes up to this many cells are counted on the real lattice
+
+
+def _axis_cells(a: float, b: float, dx: float) -> int:
+    """Cells along one axis of :func:`lattice` over [a, b] (the same expression)."""
+    return max(int(np.floor((b - a) / dx + 1e-9)), 0)
+
+
+def _axis_count(a: float, n: int, dx: float, lo: float, hi: float,
+                lo_strict: bool = False, hi_strict: bool = False) -> int:
+    """How many of the ``n`` cell centres a + (i + 1/2) dx lie in [lo, hi] (open ends
+    where ``*_strict``). Short axes use the lattice's own floating-point values, so the
+    count is exact; long ones use the closed form (exact up to rounding at a boundary)."""
+    if n <= 0:
+        return 0
+    if n <= _EXACT_AXIS:
+        c = a + (np.arange(n) + 0.5) * dx
+        ok = (c > lo if lo_strict else c >= lo) & (c < hi if hi_strict else c <= hi)
+        return int(np.count_nonzero(ok))
+    import math
+
+    first = 0 if lo == -np.inf else math.ceil((lo - a) / dx - 0.5)
+    last = n - 1 if hi == np.inf else math.floor((hi - a) / dx - 0.5)
+    return max(min(last, n - 1) - max(first, 0) + 1, 0)
+
+
+def estimate_particle_count(cfg: SimConfig) -> tuple[int, int]:
+    """(fluid, wall) particles :func:`initial_state` would create, without allocating the
+    lattice: the same cell counts per axis as :func:`fluid_positions` and
+    :func:`wall_positions`, multiplied. Exact for the presets at every dx tried (tests),
+    within rounding at a boundary for axes over a million cells."""
+    geom = tank_geometry(cfg)
+    dx, d, t = cfg.dx, geom.dim, cfg.wall_layers * cfg.dx
+    n_fluid = 0
+    for box in geom.water:
+        lo = list(box.lo)
+        lo[0] = float(np.round(lo[0] / dx) * dx)
+        ns = [_axis_cells(a, b, dx) for a, b in zip(lo, box.hi)]
+        count = int(np.prod(ns, dtype=object))
+        for obs in geom.obstacles:
+            count -= int(np.prod([_axis_count(lo[k], ns[k], dx, obs.lo[k], obs.hi[k])
+                                  for k in range(d)], dtype=object))
+        n_fluid += count
+    lo = [-t] * d
+    hi = [geom.length + t] + ([geom.width + t] if d == 3 else []) + [geom.wall_height]
+    ns = [_axis_cells(a, b, dx) for a, b in zip(lo, hi)]
+    inner_hi = geom.interior_hi
+    inside = [_axis_count(lo[k], ns[k], dx, 0.0, float(inner_hi[k]), True, True) for k in range(d)]
+    n_wall = int(np.prod(ns, dtype=object)) - int(np.prod(inside, dtype=object))
+    for obs in geom.obstacles:
+        olo, ohi = list(obs.lo), list(obs.hi)
+        ons = [_axis_cells(a, b, dx) for a, b in zip(olo, ohi)]
+        core_lo = [v + t for v in olo[:-1]] + [-np.inf]
+        core_hi = [v - t for v in ohi[:-1]] + [ohi[-1] - t]
+        core = [_axis_count(olo[k], ons[k], dx, core_lo[k], core_hi[k]) for k in range(d)]
+        n_wall += int(np.prod(ons, dtype=object)) - int(np.prod(core, dtype=object))
+    return n_fluid, n_wall
+
+
+class ParticleLimitError(ValueError):
+    """A run would exceed the particle limit (raised before anything is allocated)."""
+
+
+def check_particle_limit(cfg: SimConfig, limit: int | None = None, what: str = "") -> tuple[int, int]:
+    """Raise :class:`ParticleLimitError` (with the estimate) if ``cfg`` would create more
+    than ``limit`` (default :data:`DEFAULT_MAX_PARTICLES`) particles; return the estimate."""
+    limit = DEFAULT_MAX_PARTICLES if limit is None else int(limit)
+    nf, nw = estimate_particle_count(cfg)
+    if nf + nw > limit:
+        prefix = f"{what}: " if what else ""
+        raise ParticleLimitError(
+            f"{prefix}dx={cfg.dx:g} would make ~{nf + nw:.3g} particles ({nf:.3g} fluid + "
+            f"{nw:.3g} wall) for case {cfg.case}, above the limit of {limit:,}; use a coarser "
+            "dx or raise the limit with --max-particles (or SPHVAL_MAX_PARTICLES)")
+    return nf, nw

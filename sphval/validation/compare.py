@@ -258,6 +258,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     if a <= 0 or H0 <= 0 or g <= 0:
         raise RunDirError(f"{cfg_path}: column_width, column_height and gravity must be > 0")
     n2 = aspect_ratio_n2(H0, a)
+    h1 = _require_float(cfg, "downstream_depth", cfg_path) if "downstream_depth" in cfg else 0.0
 
     # which references
     if reference is None:
@@ -320,7 +321,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     for name in front_names:
         ref = load_reference(name)
         try:
-            check_conventions(ref, n2)
+            check_conventions(ref, n2, downstream_depth=h1)
         except ReferenceMismatchError as exc:
             if strict:
                 raise
@@ -337,7 +338,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     for name in height_names:
         ref = load_reference(name)
         try:
-            check_conventions(ref, n2)
+            check_conventions(ref, n2, downstream_depth=h1)
         except ReferenceMismatchError as exc:
             if strict:
                 raise

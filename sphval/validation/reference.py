@@ -225,14 +225,22 @@ def citation(name: str) -> str:
     return load_reference(name).source
 
 
-def check_conventions(series: ReferenceSeries, n2_run: float, tol: float = 0.05) -> None:
-    """Raise :class:`ReferenceMismatchError` unless the run's n^2 matches the series' n^2.
+def check_conventions(series: ReferenceSeries, n2_run: float, tol: float = 0.05,
+                      downstream_depth: float = 0.0) -> None:
+    """Raise :class:`ReferenceMismatchError` unless the run's n^2 matches the series' n^2
+    and the run is, like every column-collapse series, a dry bed.
 
     The test is on the relative difference |n2_run - n2_ref| / n2_ref <= ``tol``.  A series
     without an n^2 convention (not a column collapse) cannot be compared with a
-    column-collapse run either.
+    column-collapse run either, nor can a wet-bed run (``downstream_depth`` > 0: the
+    front is a bore over still water, not a surge over a dry bed).
     """
     n2_run = float(n2_run)
+    depth = float(downstream_depth or 0.0)
+    if series.n2 is not None and (depth > 0 or not np.isfinite(depth)):
+        raise ReferenceMismatchError(
+            f"run has water downstream (downstream_depth = {depth:g} m) but reference "
+            f"{series.name!r} is a dry-bed column collapse; not comparable")
     if series.n2 is None:
         raise ReferenceMismatchError(
             f"reference {series.name!r} ({series.quantity}) has no n^2 = H0/a convention; "

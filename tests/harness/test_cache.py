@@ -45,28 +45,33 @@ def test_key_changes_with_every_config_value_and_the_version():
 
 
 def test_store_marker_written_last_and_partial_not_complete(tmp_path):
+    KEY = "0123456789abcdef"
     store = ResultStore(tmp_path)
-    assert store.status("abc") == "pending"
+    assert store.status(KEY) == "pending"
     # a run directory without the marker (a crash) is not complete
-    d = store.run_dir("abc")
+    d = store.run_dir(KEY)
     d.mkdir(parents=True)
     (d / "config.json").write_text("{}")
-    assert store.status("abc") == "pending"
+    assert store.status(KEY) == "pending"
     assert store.finished_keys() == []
     seen = {}
-    store.store("abc", {"config.json": b"{}", "sub/x.bin": b"\x00\x01"},
+    store.store(KEY, {"config.json": b"{}", "sub/x.bin": b"\x00\x01"},
                 {"status": "completed", "label": "l", "experiments": ["e"]},
                 after_move=lambda p: seen.setdefault("marker", (p / MARKER).exists()))
     assert seen["marker"] is False  # metrics are written before the marker
-    assert store.status("abc") == "completed"
+    assert store.status(KEY) == "completed"
     assert (d / "sub" / "x.bin").read_bytes() == b"\x00\x01"
-    assert json.loads((d / "run.json").read_text())["key"] == "abc"
+    assert json.loads((d / "run.json").read_text())["key"] == KEY
     assert not list(store.runs_dir.glob("*.partial-*"))
-    store.store("abc", {}, {"status": "failed", "reason": "boom"})
-    assert store.status("abc") == "failed"
-    assert (d / MARKER).read_text().strip() == "failed"
+    store.store(KEY, {}, {"status": "failed", "reason": "boom"})
+    assert store.status(KEY) == "failed"
+    marker = json.loads((d / MARKER).read_text())
+    assert marker["status"] == "failed" and marker["key"] == KEY
+    assert set(marker["files"]) == {"run.json"}  # what the marker vouches for
     with pytest.raises(ValueError):
-        store.store("abc", {}, {"status": "weird"})
+        store.store(KEY, {}, {"status": "weird"})
+    with pytest.raises(ValueError):  # a key is 16 hex digits, never a path
+        store.run_dir("../x")
 
 
 def test_partial_run_is_redone_and_index_has_every_run(tmp_path):
