@@ -1,6 +1,6 @@
 """Command line: ``python -m sphval COMMAND`` (or the ``sphval`` console script).
 
-Commands: run, list, compare, bench, sweep, report, check. Bad input gives a one-line
+Commands: run, list, compare, bench, sweep, analyse, report, check. Bad input gives a one-line
 error naming the value and the allowed range, exit status 2, and writes nothing.
 """
 
@@ -13,11 +13,21 @@ import sys
 import threading
 from pathlib import Path
 
+from .harness import cli as harness_cli
+from .harness.bench import DEFAULT_CASES, bench_case
+from .harness.cost import particle_limit
+from .harness.cli import UsageError, _int_in, add_max_particles
+from .harness.experiments import available_experiments, load_experiment
+from .io.atomic import OutputError, prepare_dir
+from .io.runner import collect_warnings, is_run_dir, run_to_directory, warnings_note
+from .solver.cases import CASES
 from .solver.config import ConfigError, field_docs, parse_set, resolve
-
-
-class UsageError(Exception):
-    """Bad command-line input: reported in one line with exit status 2."""
+from .solver.fronts import FRONT_ESTIMATORS
+from .solver.geometry import ParticleLimitError, check_particle_limit
+from .solver.kernels import KERNELS, make_kernel
+from .solver.turbulence import TURBULENCE_MODELS
+from .validation.compare import compare_run, format_table, main_compare
+from .validation.reference import REFERENCES
 
 
 def _fail(message: str) -> int:
@@ -26,14 +36,10 @@ def _fail(message: str) -> int:
 
 
 def _limit(args) -> int:
-    from .harness.sweep import particle_limit
-
     return particle_limit(getattr(args, "max_particles", None))
 
 
 def _check_size(cfg, args) -> None:
-    from .solver.geometry import ParticleLimitError, check_particle_limit
-
     try:
         check_particle_limit(cfg, _limit(args))
     except ParticleLimitError as exc:
@@ -41,8 +47,6 @@ def _check_size(cfg, args) -> None:
 
 
 def cmd_run(args) -> int:
-    from .io.atomic import prepare_dir
-    from .io.runner import collect_warnings, is_run_dir, run_to_directory, warnings_note
 
     overrides = parse_set(args.set)
     for key, value in (("dx", args.dx), ("kernel", args.kernel), ("cs", args.cs), ("t_end", args.t_end)):
@@ -69,8 +73,6 @@ def cmd_run(args) -> int:
     if meta["status"] != "completed":
         print(f"run failed: {meta['reason']}", file=sys.stderr)
     try:
-        from .validation.compare import compare_run, format_table
-
         with collect_warnings() as caught:
             table = format_table(compare_run(out))
         print(table)
@@ -83,11 +85,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from .solver.cases import CASES
-    from .solver.fronts import FRONT_ESTIMATORS
-    from .solver.kernels import KERNELS, make_kernel
-    from .solver.turbulence import TURBULENCE_MODELS
-
     print("cases:")
     for c in CASES.values():
         print(f"  {c.name:22s} {c.description}")
@@ -103,9 +100,6 @@ def cmd_list(args) -> int:
     print("front estimators:")
     for name, (_, doc) in FRONT_ESTIMATORS.items():
         print(f"  {name:22s} {doc}")
-    from .harness.experiments import available_experiments, load_experiment
-    from .validation.reference import REFERENCES
-
     print("reference data:")
     for name, spec in REFERENCES.items():
         print(f"  {name:26s} {spec.description}")
@@ -121,15 +115,10 @@ def cmd_list(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .validation.compare import main_compare
-
     return main_compare(args.run_dir, args.reference)
 
 
 def cmd_bench(args) -> int:
-    from .harness.bench import DEFAULT_CASES, bench_case
-    from .solver.cases import CASES
-
     if args.case is not None and args.case not in CASES:
         raise UsageError(f"--case {args.case!r} is not known; allowed: {', '.join(CASES)}")
     if args.dx:
@@ -155,25 +144,6 @@ def cmd_bench(args) -> int:
 
 
 MAX_BENCH_STEPS = 100_000
-
-
-def _int_in(lo: int, hi: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {text!r}") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {value}")
-        return value
-    return parse
-
-
-def add_max_particles(parser) -> None:
-    parser.add_argument("--max-particles", type=_int_in(1, 10**12), default=None, metavar="N",
-                        help="refuse runs above N particles (fluid + wall), estimated from the "
-                             "geometry before anything is allocated (default: "
-                             "$SPHVAL_MAX_PARTICLES or 4000000)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -224,17 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_max_particles(b)
     b.set_defaults(func=cmd_bench)
 
-    _add_harness_commands(sub)
-    return p
-
-
-def _add_harness_commands(sub) -> None:
-    """sweep / report / check live in the harness modules when they are installed."""
-    try:
-        from .harness import cli as harness_cli
-    except ImportError:
-        return
     harness_cli.add_commands(sub)
+    return p
 
 
 def _interrupt(signum, frame):
@@ -251,8 +212,6 @@ def main(argv=None) -> int:
     is needed, no permission, a full disk) ends in one line on stderr and exit status 2;
     failed runs give 1; an interrupt 130. ``SPHVAL_TRACEBACK=1`` shows the traceback of an
     unexpected error (otherwise one line and exit status 3)."""
-    from .io.atomic import OutputError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     # SIGTERM stops a command the way Ctrl-C does: sweep workers are stopped, and nothing

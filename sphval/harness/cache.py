@@ -37,14 +37,15 @@ import pandas as pd
 from .. import __version__
 from ..io.atomic import (OutputError, check_slug, ensure_inside, safe_rmtree, write_atomic,
                         write_bytes, write_text_atomic)
+from ..io import rundir
 from ..solver.config import SimConfig
 
 SOLVER_SCHEMA = 1  # bump when the solver's results change without a version bump
-MARKER = "COMPLETE"
-COMPLETED = "completed"
-FAILED = "failed"
+MARKER = rundir.MARKER
+COMPLETED = rundir.COMPLETED
+FAILED = rundir.FAILED
 PENDING = "pending"
-CORRUPT = "corrupt"  # files that do not match the marker: reported and redone
+CORRUPT = rundir.CORRUPT  # files that do not match the marker: reported and redone
 
 # configuration columns always in the index (swept parameters are added)
 INDEX_CONFIG_COLUMNS = ("case", "dx", "kernel", "cs", "turbulence", "density_diffusion",
@@ -84,87 +85,14 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-# ----------------------------------------------------------------------------- the marker
-MARKER_FORMAT = "sphval-complete/1"
 KEY_RE = re.compile(r"[0-9a-f]{16}")
-
-
-class CorruptRunError(Exception):
-    """A run directory's files do not match what its completion marker vouches for."""
+CorruptRunError = rundir.CorruptRunError
+write_marker = rundir.write_marker
+verify_marker = rundir.verify_marker
 
 
 def _host() -> str:
     return socket.gethostname()
-
-
-_DIGESTS: dict[tuple, str] = {}  # (path, size, mtime_ns) -> sha256, within one process
-
-
-def _digest(path: Path, size: int, mtime_ns: int) -> str:
-    memo = (str(path), size, mtime_ns)
-    if memo not in _DIGESTS:
-        h = hashlib.sha256()
-        with open(path, "rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-        _DIGESTS[memo] = h.hexdigest()
-    return _DIGESTS[memo]
-
-
-def _run_files(run_dir: Path) -> dict[str, Path]:
-    """Every file of a run directory except the marker, by POSIX relative path."""
-    return {p.relative_to(run_dir).as_posix(): p for p in sorted(run_dir.rglob("*"))
-            if p.is_file() and p.name != MARKER}
-
-
-def write_marker(run_dir, key: str, status: str) -> Path:
-    """Write the completion marker, last and atomically: the run's key, its status and
-    every other file's size and sha256 (what the marker vouches for)."""
-    run_dir = Path(run_dir)
-    files = {}
-    for rel, p in _run_files(run_dir).items():
-        st = p.stat()
-        files[rel] = {"size": st.st_size, "sha256": _digest(p, st.st_size, st.st_mtime_ns)}
-    data = {"format": MARKER_FORMAT, "key": key, "status": status, "files": files}
-    return write_text_atomic(run_dir / MARKER, json.dumps(data, indent=1, sort_keys=True) + "\n")
-
-
-def verify_marker(run_dir, key: str | None = None) -> str:
-    """The status the marker records ('completed' or 'failed') after checking that the
-    marker is well-formed, names ``key``, and that the directory holds exactly the files it
-    lists with their sizes and sha256. Raises :class:`CorruptRunError` with the first
-    mismatch; FileNotFoundError when there is no marker."""
-    run_dir = Path(run_dir)
-    path = run_dir / MARKER
-    try:
-        raw = path.read_bytes()
-    except (IsADirectoryError, NotADirectoryError):
-        raise CorruptRunError(f"{MARKER} is not a file") from None
-    try:
-        data = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
-        raise CorruptRunError(f"{MARKER} is not a sphval marker (unreadable)") from None
-    if (not isinstance(data, dict) or data.get("format") != MARKER_FORMAT
-            or data.get("status") not in (COMPLETED, FAILED)
-            or not isinstance(data.get("files"), dict)):
-        raise CorruptRunError(f"{MARKER} is not a sphval marker")
-    if key is not None and data.get("key") != key:
-        raise CorruptRunError(f"{MARKER} names key {data.get('key')!r}, not {key!r}")
-    listed = data["files"]
-    present = _run_files(run_dir)
-    for rel in listed:
-        if rel not in present:
-            raise CorruptRunError(f"{rel} is missing")
-    for rel, p in present.items():
-        want = listed.get(rel)
-        if not isinstance(want, dict):
-            raise CorruptRunError(f"{rel} is not part of the run")
-        st = p.stat()
-        if st.st_size != want.get("size"):
-            raise CorruptRunError(f"{rel} has {st.st_size} bytes, the run wrote {want.get('size')}")
-        if _digest(p, st.st_size, st.st_mtime_ns) != want.get("sha256"):
-            raise CorruptRunError(f"{rel} was modified after the run (sha256 differs)")
-    return data["status"]
 
 
 # ----------------------------------------------------------------------------- locks
@@ -298,7 +226,7 @@ class ResultStore:
         return status
 
     def run_info(self, key: str) -> dict:
-        return _read_json(self.run_dir(key) / "run.json")
+        return rundir.load_json(self.run_dir(key) / rundir.RUN_INFO) or {}
 
     def finished_keys(self) -> list[str]:
         """Keys of the runs whose marker verifies (completed or failed)."""
@@ -356,7 +284,7 @@ class ResultStore:
                 target = partial / rel_path
                 target.parent.mkdir(parents=True, exist_ok=True)
                 write_bytes(target, data)
-            write_bytes(partial / "run.json", (json.dumps({"key": key, **info}, indent=2,
+            write_bytes(partial / rundir.RUN_INFO, (json.dumps({"key": key, **info}, indent=2,
                                                           sort_keys=True) + "\n").encode())
             os.replace(partial, final)
         except BaseException:
@@ -369,12 +297,17 @@ class ResultStore:
                 except OSError:
                     raise
                 except Exception as exc:  # a comparison problem does not lose the run
-                    write_text_atomic(final / "compare_error.txt", f"{type(exc).__name__}: {exc}\n")
+                    write_text_atomic(final / rundir.COMPARE_ERROR, f"{type(exc).__name__}: {exc}\n")
             write_marker(final, key, status)
         except BaseException:
             safe_rmtree(final, self.runs_dir)  # no marker: it would be redone anyway
             raise
         return final
+
+    def record_analysis_error(self, key: str, exc: BaseException) -> None:
+        """Keep why the analysis stage failed on a stored run (compare_error.txt)."""
+        write_text_atomic(self.run_dir(key) / rundir.COMPARE_ERROR, f"{type(exc).__name__}: {exc}\n")
+        rundir.update_marker(self.run_dir(key), [rundir.COMPARE_ERROR])
 
     def add_experiment(self, key: str, experiment: str, label: str | None = None,
                        params: dict | None = None, group: str | None = None) -> None:
@@ -410,9 +343,9 @@ class ResultStore:
             if label is not None:
                 by[experiment] = entry
                 info["by_experiment"] = by
-            write_text_atomic(self.run_dir(key) / "run.json",
+            write_text_atomic(self.run_dir(key) / rundir.RUN_INFO,
                               json.dumps(info, indent=2, sort_keys=True) + "\n")
-            write_marker(self.run_dir(key), key, status)  # the marker vouches for run.json too
+            rundir.update_marker(self.run_dir(key), [rundir.RUN_INFO])  # it vouches for run.json
 
     def write_manifest(self, experiment, statuses: dict | None = None) -> Path:
         """experiments/<name>.json: the experiment's runs (key, label, group, params)."""
@@ -443,9 +376,9 @@ class ResultStore:
                     swept.append(k)
         for key, info in infos.items():
             d = self.run_dir(key)
-            cfg = _read_json(d / "config.json")
-            meta = _read_json(d / "meta.json")
-            metrics = _read_json(d / "metrics.json")
+            cfg = rundir.load_json(d / rundir.CONFIG) or {}
+            meta = rundir.load_json(d / rundir.META) or {}
+            metrics = rundir.load_json(d / rundir.METRICS) or {}
             summary = metrics.get("summary") or {}
             row: dict[str, Any] = {
                 "key": key,
@@ -485,14 +418,6 @@ class ResultStore:
             frame = pd.DataFrame(columns=columns)
         return write_atomic(self.index_path,
                             lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
-
-
-def _read_json(path: Path) -> dict:
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return {}
-    return data if isinstance(data, dict) else {}
 
 
 def load_index(results="results", experiment: str | None = None) -> pd.DataFrame:

@@ -16,21 +16,22 @@ The thresholds live in the experiment file's ``[check]`` table.
 
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
+from ..io import rundir
+from ..io.atomic import prepare_dir
+from ..io.rundir import RunDirError
+from ..validation import convergence, curves
 from .cache import COMPLETED, ResultStore
-from .experiments import Experiment
-from ..validation.nondim import aspect_ratio_n2, front_position, martin_moyce_time
+from .experiments import Experiment, load_experiment
+from .sweep import run_sweep
 
 DEFAULT_CHECK = {
     "max_escaped": 0,
-    "t_max_T": 3.0,
-    "n_grid": 301,
+    "t_max_T": convergence.T_MAX,
+    "n_grid": convergence.N_GRID,
     "max_front_rms_Z_shifted": 0.10,
     "require_decreasing": True,
 }
@@ -38,28 +39,11 @@ DEFAULT_CHECK = {
 
 def front_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """T and Z of the default front estimator (x_front_m) of a run directory."""
-    cfg = json.loads((run_dir / "config.json").read_text())
-    ts = pd.read_csv(run_dir / "timeseries.csv")
-    a, H0, g = float(cfg["column_width"]), float(cfg["column_height"]), float(cfg["gravity"])
-    T = np.asarray(martin_moyce_time(ts["t_s"].to_numpy(float), a, aspect_ratio_n2(H0, a), g))
-    Z = np.asarray(front_position(ts["x_front_m"].to_numpy(float), a))
-    return T, Z
-
-
-def self_convergence(curves: list[tuple[np.ndarray, np.ndarray]], t_max: float = 3.0,
-                     n_grid: int = 301) -> tuple[np.ndarray, list[float]]:
-    """RMS differences of Z(T) between successive curves on a common T grid."""
-    t_hi = min([t_max] + [float(np.nanmax(T)) for T, _ in curves])
-    t_lo = max(float(np.nanmin(T)) for T, _ in curves)
-    if not t_hi > t_lo:
-        raise ValueError("the runs share no T range")
-    grid = np.linspace(t_lo, t_hi, n_grid)
-    Zs = []
-    for T, Z in curves:
-        ok = np.isfinite(T) & np.isfinite(Z)
-        Zs.append(np.interp(grid, T[ok], Z[ok]))
-    diffs = [float(np.sqrt(np.mean((Zs[i] - Zs[i + 1]) ** 2))) for i in range(len(Zs) - 1)]
-    return grid, diffs
+    cfg = rundir.read_config(run_dir)
+    curve = curves.front_curve(curves.column_geometry(cfg), rundir.read_timeseries(run_dir))
+    if curve is None:
+        raise RunDirError(f"{run_dir}: no {rundir.FRONT_COLUMN} column")
+    return curve
 
 
 def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
@@ -76,8 +60,8 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
     for r in runs:
         d = store.run_dir(r.key)
         status = store.status(r.key)
-        meta = _read(d / "meta.json")
-        summary = (_read(d / "metrics.json").get("summary") or {})
+        meta = rundir.load_json(d / rundir.META) or {}
+        summary = (rundir.load_json(d / rundir.METRICS) or {}).get("summary") or {}
         summaries.append(summary)
         esc = meta.get("max_escaped")
         lines.append(f"{r.label:<40} {r.cfg.dx:>8g} {status:<9} {_s(esc, 'd'):>7} "
@@ -93,8 +77,7 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
             failures.append(f"{r.label}: {esc} escaped particles (allowed {th['max_escaped']})")
         try:
             curve = front_curve(d)
-        except (OSError, ValueError, KeyError, TypeError, pd.errors.ParserError,
-                pd.errors.EmptyDataError) as exc:  # a run whose files cannot give Z(T)
+        except (OSError, ValueError, KeyError, TypeError) as exc:  # files give no Z(T)
             failures.append(f"{r.label}: no front curve ({type(exc).__name__}: "
                             f"{str(exc).splitlines()[0] if str(exc) else 'unreadable'})")
             continue
@@ -109,17 +92,17 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
     diffs = None
     if len(curves) == len(runs) and len(runs) >= 3:
         try:
-            _, diffs = self_convergence([c for _, c in curves], th["t_max_T"], int(th["n_grid"]))
-        except ValueError as exc:
+            _, diffs = convergence.self_convergence([c for _, c in curves], th["t_max_T"],
+                                                    int(th["n_grid"]))
+        except ValueError as exc:  # e.g. the runs share no T range
             failures.append(f"self-convergence: {exc}")
     if diffs is not None:
+        dxs = [r.cfg.dx for r, _ in curves]
         for i, e in enumerate(diffs):
-            a, b = curves[i][0], curves[i + 1][0]
-            lines.append(f"  e{i + 1} = |Z(dx={a.cfg.dx:g}) - Z(dx={b.cfg.dx:g})| = {e:.4f}")
-        for i in range(len(diffs) - 1):
+            lines.append(f"  e{i + 1} = |Z(dx={dxs[i]:g}) - Z(dx={dxs[i + 1]:g})| = {e:.4f}")
+        for i, p in enumerate(convergence.observed_orders(dxs, diffs)):
             e1, e2 = diffs[i], diffs[i + 1]
-            ratio = curves[i][0].cfg.dx / curves[i + 1][0].cfg.dx
-            p = math.log(e1 / e2) / math.log(ratio) if e1 > 0 and e2 > 0 else float("nan")
+            p = float("nan") if p is None else p
             ok = e2 < e1
             lines.append(f"  e{i + 1}/e{i + 2} = {e1 / e2 if e2 > 0 else float('inf'):.2f}, "
                          f"observed order p = {p:.2f}  {'decreasing' if ok else 'NOT decreasing'}")
@@ -154,9 +137,7 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
 
 def run_check(name: str, results="results", jobs: int | None = None,
               progress: bool | None = None, max_particles: int | None = None) -> int:
-    from ..io.atomic import prepare_dir
-    from .experiments import load_experiment
-    from .sweep import plan, run_sweep
+    from .sweep import plan
 
     exp = load_experiment(name)  # validates the [check] table (types and ranges) too
     plan(exp, ResultStore(results), max_particles=max_particles)  # size: before writing
@@ -165,14 +146,6 @@ def run_check(name: str, results="results", jobs: int | None = None,
     passed, text = evaluate(exp, results)
     print(text)
     return 0 if passed else 1
-
-
-def _read(path: Path) -> dict:
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return {}
-    return data if isinstance(data, dict) else {}
 
 
 def _s(v, spec: str = ".3f") -> str:
