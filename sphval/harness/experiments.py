@@ -210,10 +210,11 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     resolved = []
     for glabel, values, axis_keys, gwhere in raw:
         values = dict(values)
-        if "case" not in values:  # no silent default preset: a file must say what it runs
-            raise ConfigError(f"{gwhere}: no case given; set case in [base] (e.g. "
-                              "case = \"dry-bed-1\"), a group's base, or an axis")
-        case = values.pop("case")
+        if not values:  # no silent full default preset: a file must say what it runs
+            raise ConfigError(f"{gwhere}: sets no configuration value, so it would run the "
+                              "whole default preset; give [base] (e.g. case = \"dry-bed-1\", "
+                              "dx, t_end) or axes")
+        case = values.pop("case", FIELDS["case"].default)
         if not isinstance(case, str):
             raise ConfigError(f"{gwhere}: case={case!r} is not a case name")
         try:

@@ -199,8 +199,28 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
     unfinished = 0
     if not runs_dir.is_dir():
         return completed, failed, unfinished
+    # the experiment's runs as of its last sweep (experiments/NAME.json): a run the file no
+    # longer contains is not shown, and a run whose run.json is unreadable is still found
+    manifest = _read_json(Path(results_dir) / "experiments" / f"{name}.json")
+    keys = None
+    if manifest is not None and isinstance(manifest.get("runs"), list):
+        keys = {str(r.get("key")) for r in manifest["runs"] if isinstance(r, dict)}
     for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
+        if keys is not None and d.name not in keys:
+            continue
+        mark = rundir.marker_status(d, d.name)
         rj = _read_json(d / rundir.RUN_INFO)
+        member = keys is not None or (rj is not None and name in (rj.get("experiments") or []))
+        if mark == rundir.CORRUPT and member:
+            try:
+                rundir.verify_marker(d, d.name)
+                why = "files differ from its marker"
+            except (rundir.RunDirError, OSError) as exc:
+                why = str(exc).split(": ", 1)[-1]
+            failed.append(Run(key=d.name, label=d.name, status=rundir.FAILED,
+                              reason=f"corrupt run (redone by the next sweep): {why}",
+                              params={}, experiments=[name], path=d))
+            continue
         if rj is None:
             continue
         exps = rj.get("experiments") or []
@@ -208,7 +228,6 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
             exps = [exps]
         if name not in exps:
             continue
-        mark = rundir.marker_status(d)
         if mark is None:
             unfinished += 1
             continue

@@ -14,6 +14,7 @@ import pytest
 
 from sphval.harness.cache import MARKER, ResultStore
 from sphval.cli import main
+from sphval.io import rundir
 from sphval.harness.experiments import load_experiment
 from sphval.harness.cost import estimate
 from sphval.harness.sweep import run_sweep
@@ -220,6 +221,7 @@ def test_analyse_recomputes_stale_metrics_without_simulating(tiny, tmp_path, cap
     ts_stamp = (d / "timeseries.csv").stat().st_mtime_ns
     m = json.loads((d / "metrics.json").read_text())
     (d / "metrics.json").write_text(json.dumps(dict(m, analysis_version="old", summary={})))
+    rundir.update_marker(d, ["metrics.json"])  # as the older analysis code left it
     capsys.readouterr()
     assert main(["analyse", str(tiny), "--results", str(results)]) == 0
     out = capsys.readouterr().out

@@ -25,8 +25,41 @@ def test_reads_a_run(tmp_path):
     assert R.front_columns(ts) == {"max": "x_front_max_m"}
     assert R.front_column("max") == "x_front_max_m"
     assert R.marker_status(d) is None
-    (d / R.MARKER).write_text("failed\n")
-    assert R.marker_status(d) == R.FAILED
+    (d / R.MARKER).write_text("failed\n")  # text that vouches for nothing
+    assert R.marker_status(d) == R.CORRUPT
+    R.write_marker(d, "k", R.FAILED)
+    assert R.marker_status(d) == R.FAILED and R.marker_status(d, "k") == R.FAILED
+    assert R.marker_status(d, "other") == R.CORRUPT
+
+
+@pytest.mark.parametrize("damage, reason", [
+    (lambda d: (d / R.CONFIG).write_text(json.dumps({"case": "dry-bed-1", "dx": 0.02})), "sha256"),
+    (lambda d: (d / R.TIMESERIES).write_text("t_s\n0\n"), "bytes"),
+    (lambda d: (d / R.TIMESERIES).unlink(), "missing"),
+    (lambda d: (d / "extra.npz").write_bytes(b"x"), "not part of the run"),
+    (lambda d: (d / R.MARKER).write_text("completed\n"), "not a sphval marker"),
+    (lambda d: (d / R.MARKER).write_bytes(b"\xff\xfe"), "not a sphval marker"),
+    (lambda d: (d / R.MARKER).write_text('{"format": "sphval-complete/1"}'), "not a sphval marker"),
+])
+def test_marker_vouches_for_every_file(tmp_path, damage, reason):
+    d = _run(tmp_path)
+    R.write_marker(d, "k", R.COMPLETED)
+    assert R.verify_marker(d, "k") == R.COMPLETED
+    damage(d)
+    with pytest.raises(R.CorruptRunError, match=reason):
+        R.verify_marker(d, "k")
+    assert R.marker_status(d, "k") == R.CORRUPT
+
+
+def test_update_marker_revouches_only_the_named_files(tmp_path):
+    d = _run(tmp_path)
+    R.write_marker(d, "k", R.COMPLETED)
+    (d / R.METRICS).write_text("{}")
+    R.update_marker(d, [R.METRICS])  # the analysis stage wrote metrics.json
+    assert R.verify_marker(d, "k") == R.COMPLETED
+    (d / R.CONFIG).write_text("{}")
+    R.update_marker(d, [R.METRICS])  # does not bless an edited config.json
+    assert R.marker_status(d, "k") == R.CORRUPT
 
 
 @pytest.mark.parametrize("damage, message", [

@@ -13,6 +13,7 @@ import pytest
 
 from sphval.validation.compare import compare_run
 from sphval.solver.config import resolve
+from sphval.io import rundir
 from sphval.report import build_report
 from sphval.report.build import BUILD_PREFIX
 from sphval.io.runner import run_to_directory
@@ -47,7 +48,7 @@ def _write_run_json(d: Path, key, label, status, reason, params, experiments):
     (d / "run.json").write_text(json.dumps({
         "key": key, "label": label, "experiments": experiments, "status": status,
         "reason": reason, "params": params}, indent=2))
-    (d / "COMPLETE").write_text(status)
+    rundir.write_marker(d, key, status)  # vouches for the files written so far
 
 
 def _label(params):
