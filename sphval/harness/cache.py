@@ -272,7 +272,8 @@ class ResultStore:
         if status not in (COMPLETED, FAILED):
             raise ValueError(f"status must be {COMPLETED!r} or {FAILED!r}, got {status!r}")
         self.runs_dir.mkdir(parents=True, exist_ok=True)
-        self.clear(key)
+        for p in self.runs_dir.glob(f"{key}.partial-*"):  # left by a killed sweep (we hold the claim)
+            safe_rmtree(p, self.runs_dir)
         partial = self.runs_dir / f"{key}.partial-{_host()}-{os.getpid()}"
         final = self.run_dir(key)
         partial.mkdir()
@@ -285,8 +286,14 @@ class ResultStore:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 write_bytes(target, data)
             write_bytes(partial / rundir.RUN_INFO, (json.dumps({"key": key, **info}, indent=2,
-                                                          sort_keys=True) + "\n").encode())
-            os.replace(partial, final)
+                                                               sort_keys=True) + "\n").encode())
+            if final.exists():  # the earlier result goes only once the new one is written
+                old = self.runs_dir / f"{key}.partial-{_host()}-{os.getpid()}-old"
+                os.replace(final, old)
+                os.replace(partial, final)
+                safe_rmtree(old, self.runs_dir)
+            else:
+                os.replace(partial, final)
         except BaseException:
             safe_rmtree(partial, self.runs_dir)
             raise

@@ -87,7 +87,7 @@ _ADDRESS = re.compile(r"(?:(?P<proto>tcp|tls)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A
                       r":(?P<port>[0-9]{1,5})")
 
 
-def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+def check_scheduler(address: str, timeout_s: float | None = None) -> None:
     """Refuse an address that is not ``[tcp://|tls://]HOST:PORT``, a host that does not
     answer within ``timeout_s``, and (tcp) a server that is not a Dask scheduler: a Dask
     scheduler greets a new connection with a length-prefixed handshake frame, so the first
@@ -96,6 +96,7 @@ def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> Non
     import socket
     import struct
 
+    timeout_s = SCHEDULER_TIMEOUT_S if timeout_s is None else timeout_s
     if address.startswith("inproc://") and len(address) > len("inproc://"):
         return  # a scheduler inside this process (tests, notebooks): nothing to probe
     m = _ADDRESS.fullmatch(address.strip())
