@@ -323,8 +323,11 @@ class ResultStore:
         ``label``/``params``/``group`` stay those of the experiment that ran it; each
         experiment's own are kept under ``by_experiment``.
         """
-        with short_lock(self.lock_path(key)) if not self._holds(key) else nullcontext():
-            self._add_experiment(key, experiment, label, params, group)
+        try:
+            with short_lock(self.lock_path(key), 5.0) if not self._holds(key) else nullcontext():
+                self._add_experiment(key, experiment, label, params, group)
+        except OutputError:
+            pass  # another sweep is redoing the run; the experiment's manifest still lists it
 
     def _holds(self, key: str) -> bool:
         try:

@@ -17,7 +17,7 @@ from ..solver.config import ConfigError
 from .cache import ResultStore
 from .check import run_check
 from .experiments import load_experiment
-from .sweep import analyse_runs, format_plan, plan, run_sweep
+from .sweep import analyse_runs, check_scheduler, format_plan, plan, run_sweep
 
 DEFAULT_RESULTS = "results"
 DEFAULT_REPORTS = "reports"
@@ -76,8 +76,6 @@ def cmd_sweep(args) -> int:
             import dask.distributed  # noqa: F401
         except ImportError:
             raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
-        from .sweep import check_scheduler
-
         check_scheduler(args.scheduler)  # a bad address or no scheduler: nothing written
     # the particle limit and the results folder are checked before anything is written
     plan(exp, ResultStore(args.results), max_particles=args.max_particles)
@@ -103,6 +101,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_analyse(args) -> int:
     exp = load_experiment(args.experiment)
+    _results_dir(args.results, create=False)
     counts = analyse_runs(ResultStore(args.results), exp, force=args.force)
     print(f"analyse {exp.name}: {len(exp.runs)} runs - {counts['recomputed']} recomputed, "
           f"{counts['current']} already current, {counts['failed']} failed, "

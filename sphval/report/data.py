@@ -226,8 +226,10 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
         exps = rj.get("experiments") or []
         if isinstance(exps, str):
             exps = [exps]
-        if name not in exps:
+        if name not in exps and keys is None:
             continue
+        if name not in exps:
+            exps = list(exps) + [name]
         if mark is None:
             unfinished += 1
             continue

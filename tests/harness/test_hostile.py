@@ -63,9 +63,22 @@ class Result:
         return [ln for ln in self.err.splitlines() if ln.strip()]
 
 
+class Hung(BaseException):
+    """A command ran past :data:`CALL_LIMIT_S` (not an Exception: nothing may catch it)."""
+
+
+CALL_LIMIT_S = 90  # no case needs more than a few seconds; a hang fails the case
+
+
+def _alarm(signum, frame):
+    raise Hung(f"still running after {CALL_LIMIT_S} s")
+
+
 def cli(*argv) -> Result:
     """``sphval ARGV`` in this process; an exception escaping main is a traceback."""
     out, err = io.StringIO(), io.StringIO()
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(CALL_LIMIT_S)
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
             rc = main([str(a) for a in argv])
@@ -74,6 +87,9 @@ def cli(*argv) -> Result:
         except BaseException:  # noqa: BLE001 - recorded as the traceback it would print
             rc = "raised"
             err.write(traceback.format_exc())
+        finally:
+            signal.alarm(0)
+            signal.signal(signal.SIGALRM, previous)
     return Result(rc, out.getvalue(), err.getvalue())
 
 
@@ -875,7 +891,7 @@ def _base_with(key, value) -> str:
     return "\n".join(f"{k} = {v}" for k, v in values.items())
 
 
-for _k, _v in [("dx", "true"), ("cs", "false"), ("kernel", "3"), ("snapshot_times", "[true]"),
+for _k, _v in [("h_over_dx", "true"), ("cs", "false"), ("kernel", "3"), ("snapshot_times", "[true]"),
                ("wall_layers", "2.5"), ("t_end", "nan")]:
     refused(f"c8-toml-{_k}-{_v}", ["sweep", "{tmp}/t.toml", "--dry-run"], _k,
             files={"t.toml": tiny_toml(base=_base_with(_k, _v))})
@@ -986,12 +1002,14 @@ def _(env, monkeypatch):
     assert json.loads((env.tmp / "o" / "meta.json").read_text())["warnings"]
 
 
-@case("c9-compare-of-a-blown-up-run-prints-no-warnings")
+@case("c9-blown-up-run-prints-no-warnings")
 def _(env):
-    r = cli("run", "dry-bed-1", "--dx", "0.02", "--t-end", "0.05", "--set", "sound_speed=1",
-            "--set", "density_error_limit=10", "--out", env.tmp / "o")
-    assert_no_traceback(r)
-    assert "RuntimeWarning" not in r.err, r.err
+    # a real process: pytest would otherwise collect the warnings before they reach stderr
+    p = _sphval("run", "dry-bed-1", "--dx", "0.02", "--t-end", "0.05", "--set", "sound_speed=1",
+                "--set", "density_error_limit=10", "--out", env.tmp / "o")
+    out, err = p.communicate(timeout=120)
+    assert "Traceback" not in err and "RuntimeWarning" not in err, err
+    assert p.returncode in (0, 1) and len([ln for ln in err.splitlines() if ln.strip()]) <= 2, err
 
 
 # ----------------------------------------------------------------------------- the walk
