@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .atomic import write_text_atomic
+
 __all__ = [
     "CONFIG", "META", "TIMESERIES", "METRICS", "RUN_INFO", "MARKER", "SNAPSHOTS",
     "ERROR", "COMPARE_ERROR", "T_COLUMN", "FRONT_COLUMN", "HEIGHT_COLUMN", "SPEED_COLUMN",
@@ -200,8 +202,6 @@ def _entry(p: Path) -> dict:
 
 
 def _write_marker_data(run_dir: Path, data: dict) -> Path:
-    from .atomic import write_text_atomic
-
     return write_text_atomic(Path(run_dir) / MARKER, json.dumps(data, indent=1, sort_keys=True) + "\n")
 
 

@@ -504,6 +504,8 @@ def format_table(metrics: dict) -> str:
 def main_compare(run_dir, reference: str | None = None) -> int:
     """CLI entry: compare, print the table; 0 on success, 2 with a one-line error."""
     try:
+        if (Path(run_dir) / rundir.MARKER).exists():  # a cached run: only what its marker vouches for
+            rundir.verify_marker(run_dir)
         result = compare_run(run_dir, reference)
     except (RunDirError, UnknownReferenceError, ReferenceMismatchError,
             FileNotFoundError) as exc:

@@ -521,6 +521,17 @@ def _(env):
     assert "0.0123" not in html  # the edited value is not shown as a result
 
 
+@case("c4-compare-refuses-a-corrupt-cached-run")
+def _(env):
+    res = env.results_copy()
+    d = _the_run(res)
+    _edit_config(d)
+    env.freeze()
+    r = cli("compare", d)
+    assert r.rc == 2 and len(r.err_lines) == 1 and "config.json" in r.err, r.err
+    env.unchanged()  # no metrics computed from the edited file
+
+
 @case("c4-check-redoes-a-corrupt-run")
 def _(env):
     exp = env.file("c.toml", tiny_toml(name="c", extra="product = { dx = [0.02, 0.0167, 0.0143] }",
