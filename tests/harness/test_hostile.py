@@ -772,6 +772,19 @@ for _label, _reply in [("http-server", b"HTTP/1.1 400 Bad Request\r\n\r\n"), ("s
     CASES.append((f"c7-scheduler-{_label}", _fn))
 
 
+@case("c7-scheduler-real-tcp-scheduler-passes-the-probe")
+def _(env):
+    import logging
+
+    from dask.distributed import LocalCluster
+    from sphval.harness.sweep import check_scheduler
+
+    logging.getLogger("distributed").setLevel(logging.WARNING)
+    with LocalCluster(n_workers=0, processes=False, protocol="tcp", dashboard_address=None) as c:
+        assert c.scheduler_address.startswith("tcp://")
+        check_scheduler(c.scheduler_address, 2.0)  # a Dask scheduler is not refused
+
+
 def _disk_full_after(monkeypatch, n_ok: int) -> dict:
     """Every bulk write after the first ``n_ok`` fails with ENOSPC (until ``state['off']``)."""
     import sphval.harness.cache as C
