@@ -15,13 +15,16 @@ from pathlib import Path
 
 from .harness import cli as harness_cli
 from .harness.bench import DEFAULT_CASES, bench_compare, combinations, format_rows
-from .harness.cli import UsageError
+from .harness.cost import particle_limit
+from .harness.cli import UsageError, _int_in, add_max_particles
 from .harness.experiments import available_experiments, load_experiment
-from .io.runner import run_to_directory
+from .io.atomic import OutputError, prepare_dir
+from .io.runner import collect_warnings, is_run_dir, run_to_directory, warnings_note
 from .solver.cases import CASES
 from .solver.config import ConfigError, field_docs, parse_set, resolve
 from .solver.execution import Execution
 from .solver.fronts import FRONT_ESTIMATORS
+from .solver.geometry import ParticleLimitError, check_particle_limit
 from .solver.kernels import KERNELS, make_kernel
 from .solver.turbulence import TURBULENCE_MODELS
 from .validation.compare import compare_run, format_table, main_compare
@@ -33,26 +36,53 @@ def _fail(message: str) -> int:
     return 2
 
 
+def _limit(args) -> int:
+    return particle_limit(getattr(args, "max_particles", None))
+
+
+def _check_size(cfg, args) -> None:
+    try:
+        check_particle_limit(cfg, _limit(args))
+    except ParticleLimitError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def cmd_run(args) -> int:
+
     overrides = parse_set(args.set)
     for key, value in (("dx", args.dx), ("kernel", args.kernel), ("cs", args.cs), ("t_end", args.t_end)):
         if value is not None:
             overrides[key] = value
     cfg = resolve(args.case, overrides)
-    out = Path(args.out)
+    _check_size(cfg, args)  # before anything is allocated
+    out = Path(args.out).absolute()
     if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} exists and is not a directory")
+        raise UsageError(f"--out {args.out} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()):
+        if not args.replace:
+            raise UsageError(f"--out {args.out} is not empty; give --replace to replace the "
+                             "run in it, or choose a new folder")
+        if not is_run_dir(out):
+            raise UsageError(f"--out {args.out} holds files that are not a sphval run; "
+                             "refusing to replace it")
+    prepare_dir(out.parent, "--out", create=False)  # writable: fail before simulating
+
     execution = Execution.from_env(args.backend, args.threads)
-    meta = run_to_directory(cfg, out, progress=None, execution=execution)
+    meta = run_to_directory(cfg, out, progress=None, replace=args.replace, execution=execution)
     print(f"{cfg.case}: {meta['status']} - {meta['n_fluid']} fluid + {meta['n_wall']} wall particles, "
           f"{meta['n_steps']} steps in {meta['wall_time_s']:.1f} s "
-          f"({meta['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s) -> {out}")
+          f"({meta['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s) -> {args.out}")
     if meta["status"] != "completed":
         print(f"run failed: {meta['reason']}", file=sys.stderr)
     try:
-        print(format_table(compare_run(out)))
+        with collect_warnings() as caught:
+            table = format_table(compare_run(out))
+        print(table)
+        if caught and meta["status"] == "completed":
+            print(f"compare: {warnings_note(caught)}", file=sys.stderr)
     except Exception as exc:  # the run itself is complete; a comparison problem is reported
-        print(f"compare: {exc}", file=sys.stderr)
+        print(f"compare: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+              file=sys.stderr)
     return 0 if meta["status"] == "completed" else 1
 
 
@@ -91,11 +121,20 @@ def cmd_compare(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    cases = DEFAULT_CASES if not args.dx else [(args.case, dx) for dx in args.dx]
+    if args.case is not None and args.case not in CASES:
+        raise UsageError(f"--case {args.case!r} is not known; allowed: {', '.join(CASES)}")
+    if args.dx:
+        cases = [(args.case or DEFAULT_CASES[0][0], dx) for dx in args.dx]
+    elif args.case is not None:
+        cases = [(args.case, CASES[args.case].defaults["dx"])]  # the preset's spacing
+    else:
+        cases = list(DEFAULT_CASES)
     overrides = parse_set(args.set)
-    resolve(args.case if args.dx else DEFAULT_CASES[0][0], overrides)  # validate early
-    if args.steps < 1 or args.repeat < 1:
-        raise UsageError("--steps and --repeat must be >= 1")
+    for case, dx in cases:  # validate every case (and its size) before timing any
+        values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
+        _check_size(resolve(case, {**values, **overrides}), args)
+    if args.repeat < 1:
+        raise UsageError("--repeat must be >= 1")
     backends = [args.backend] if args.backend else None
     threads = [args.threads] if args.threads is not None else None
     executions = combinations(backends, threads)
@@ -112,8 +151,19 @@ def cmd_bench(args) -> int:
     return 0
 
 
+MAX_BENCH_STEPS = 100_000
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage block): ``sphval: error: ...``, exit 2."""
+
+    def error(self, message):
+        self.exit(2, f"sphval: error: {self.prog.split(' ', 1)[-1] + ': ' if ' ' in self.prog else ''}"
+                     f"{message.splitlines()[0]}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sphval", description=__doc__.splitlines()[0])
+    p = _Parser(prog="sphval", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="run one case into a directory")
@@ -124,7 +174,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--t-end", type=float, dest="t_end", help="end time [s], > 0")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="any configuration field (repeatable)")
-    r.add_argument("--out", required=True, help="output directory")
+    r.add_argument("--out", required=True,
+                   help="output directory: new or empty (it appears only when the run is complete)")
+    r.add_argument("--replace", action="store_true",
+                   help="replace the earlier run in --out (only a folder holding a sphval run)")
+    add_max_particles(r)
     _execution_options(r)
     r.set_defaults(func=cmd_run)
 
@@ -137,11 +191,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="time full steps (particle-steps/s, peak memory)")
-    b.add_argument("--case", default="dry-bed-1")
-    b.add_argument("--dx", type=float, action="append", help="spacing(s) [m] (default: 0.0025 and 0.001)")
-    b.add_argument("--steps", type=int, default=50)
+    b.add_argument("--case", default=None,
+                   help="case to time (default: dry-bed-1 at 0.0025 and 0.001 m; a case "
+                        "without --dx is timed at its preset spacing)")
+    b.add_argument("--dx", type=float, action="append",
+                   help="spacing(s) [m] (default: 0.0025 and 0.001)")
+    b.add_argument("--steps", type=_int_in(1, MAX_BENCH_STEPS), default=50,
+                   help=f"time steps to time, 1 to {MAX_BENCH_STEPS}")
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--json", action="store_true", help="one JSON object per line")
+    add_max_particles(b)
     b.add_argument("--repeat", type=int, default=3,
                    help="interleaved repeats per combination; medians are reported (default 3)")
     b.add_argument("--isolate", action="store_true",
@@ -164,7 +223,16 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def main(argv=None) -> int:
+    """Run a command. Every refused input and every unusable output (a file where a folder
+    is needed, no permission, a full disk) ends in one line on stderr and exit status 2;
+    failed runs give 1; an interrupt 130. ``SPHVAL_TRACEBACK=1`` shows the traceback of an
+    unexpected error (otherwise one line and exit status 3)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     # SIGTERM stops a command the way Ctrl-C does: sweep workers are stopped, and nothing
@@ -174,11 +242,25 @@ def main(argv=None) -> int:
         previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         return args.func(args)
-    except (ConfigError, UsageError) as exc:
-        return _fail(str(exc))
+    except (ConfigError, UsageError, OutputError) as exc:
+        return _fail(_one_line(exc))
+    except OSError as exc:  # unwritable, read-only or full output, unreadable input
+        name = exc.filename if exc.filename is not None else ""
+        what = f"{name}: " if name else ""
+        return _fail(f"{what}{exc.strerror or _one_line(exc)}")
     except KeyboardInterrupt:
         print("sphval: interrupted; unfinished runs stay pending", file=sys.stderr)
         return 130
+    except MemoryError:
+        return _fail("out of memory; use a coarser dx or a smaller --max-particles")
+    except Exception as exc:  # a bug: one line, unless asked for the traceback
+        import os
+
+        if os.environ.get("SPHVAL_TRACEBACK"):
+            raise
+        print(f"sphval: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              "(set SPHVAL_TRACEBACK=1 for the traceback)", file=sys.stderr)
+        return 3
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

@@ -7,15 +7,23 @@
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..solver.config import SimConfig
 from ..solver.execution import Execution
-from ..solver.geometry import initial_state
+from ..solver.config import ConfigError
+from ..solver.geometry import DEFAULT_MAX_PARTICLES, estimate_particle_count
 from ..solver.simulation import kernel_for
 
+# numba backend, one thread, whole runs (rebuilds, sampling, output included), particle-steps
+# per CPU-second of the time loop, default scheme, measured on the 2-core reference VM:
+# dry-bed-1 a/20 to 0.22 s 1.70e6, a/40 1.29e6, a/100 (1 mm, to 0.05 s, 2 threads) 1.27e6;
+# column-3d 0.04 m to 0.4 s 0.98e6, 0.02 m to 0.08 s 0.65e6, 0.01 m 0.37e6 (5 steps of bench:
+# the run to 1 s was out of reach here). Per CPU-second because the VM was shared (load 7-10
+# on 2 cores): wall-clock rates were 2.5-4.5x lower and say more about the load than the code.
 NUMBA_RATES_2D = ((1.8e3, 1.70e6), (5.1e3, 1.29e6), (2.5e4, 1.27e6))
 NUMBA_RATES_3D = ((1.0e4, 0.98e6), (4.3e4, 0.65e6), (2.2e5, 0.35e6))
 # 2 threads vs 1: the CPU time per step was the same (18.5 vs 20.4 ms at 1 mm), so the loss is
@@ -65,9 +73,25 @@ def estimate_steps(cfg: SimConfig) -> int:
 
 
 def estimate_particles(cfg: SimConfig) -> tuple[int, int]:
-    init = initial_state(cfg)
-    n = init.position.shape[1]
-    return init.n_fluid, n - init.n_fluid
+    """(fluid, wall) particle counts from the geometry, without allocating the lattice."""
+    return estimate_particle_count(cfg)
+
+
+def particle_limit(value: int | None = None) -> int:
+    """The particle limit: ``value`` (``--max-particles``), else the environment variable
+    ``SPHVAL_MAX_PARTICLES``, else :data:`sphval.solver.geometry.DEFAULT_MAX_PARTICLES`."""
+    if value is not None:
+        return int(value)
+    text = os.environ.get("SPHVAL_MAX_PARTICLES")
+    if text is None or not text.strip():
+        return DEFAULT_MAX_PARTICLES
+    try:
+        limit = int(text.strip())
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        raise ConfigError(f"SPHVAL_MAX_PARTICLES={text!r} is not a positive integer")
+    return limit
 
 
 @dataclass
