@@ -966,9 +966,12 @@ def _(env, monkeypatch):
     import sphval.cli as C
 
     seen = []
-    monkeypatch.setattr(C, "bench_case", lambda case, dx, **k: seen.append((case, dx)) or {
-        "case": case, "dx": dx, "n_particles": 1, "step_time_ms": 1.0,
-        "particle_steps_per_s": 1.0, "peak_rss_mb": 1.0})
+    row = {"n_particles": 1, "n_fluid": 1, "steps": 1, "pair_builds": 1, "repeat": 1,
+           "backend": "numpy", "threads": 1, "step_time_ms": 1.0, "particle_steps_per_s": 1.0,
+           "ratio_vs_numpy": 1.0, "ratio_vs_1_thread": None, "cpu_time_ms_per_step": 1.0,
+           "particle_steps_per_cpu_s": 1.0, "peak_rss_mb": 1.0, "jit_s": 0.0}
+    monkeypatch.setattr(C, "bench_compare", lambda case, dx, **k: seen.append((case, dx)) or [
+        dict(row, case=case, dx=dx)])
     r = cli("bench", "--case", "hydrostatic-tank", "--steps", "1")
     assert r.rc == 0 and seen == [("hydrostatic-tank", 0.005)], (seen, r.err)
 
