@@ -141,6 +141,9 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
     result = simulate(cfg, on_snapshot=on_snapshot, progress=prog)
     if vtk_times:
         write_pvd(snaps, vtk_times)
+    if result.probes is not None and result.probes.active:  # probes.csv: docs/run-format.md
+        probe_frame = pd.DataFrame(result.probes.table(), columns=result.probes.columns)
+        write_atomic(out / "probes.csv", lambda tmp: probe_frame.to_csv(tmp, index=False, float_format="%.9g"))
     frame = pd.DataFrame(result.rows)
     write_atomic(out / "timeseries.csv", lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
     meta = result_meta(result)

@@ -85,3 +85,50 @@ _register(Case(
          snapshot_times=(0.0, 0.5)),
     paper_dx=0.01, paper_dt=2.0e-5,
 ))
+
+# Lobovsky et al. (2014), H = 300 mm: pressure sensors on the downstream wall (data/lobovsky_2014).
+LOBOVSKY_SENSORS = "sensor1:1.61:0.003,sensor2:1.61:0.015,sensor3:1.61:0.030,sensor4:1.61:0.080"
+_register(Case(
+    "lobovsky-2d",
+    "Lobovsky et al. 2014: 1.61 m tank, water 0.6 x 0.3 m, dry bed; pressure sensors 1-4 on "
+    "the downstream wall (x = 1.61 m, z = 3, 15, 30, 80 mm)",
+    # dx = H/25; the walls are 1 m tall so the run-up on the downstream wall stays inside;
+    # t_end = 1.25 s is T = t sqrt(g/H) = 7.15, the end of the sensor-2 record.
+    dict(dim=2, column_width=0.6, column_height=0.3, tank_length=1.61, downstream_depth=0.0,
+         tank_height=1.0, dx=0.012, t_end=1.25, sample_interval=0.005,
+         pressure_probes=LOBOVSKY_SENSORS,
+         snapshot_times=(0.0, 0.25, 0.4, 0.5, 0.75, 1.0, 1.25)),
+))
+
+# SPHERIC Test 2 (Kleefsman et al. 2005), data/spheric_test2. The data header measures x from
+# the wall opposite the reservoir; here the reservoir is at x = 0 (every case's convention),
+# so x_here = 3.22 m - x_header. Box x = 0.6635-0.8245 -> 2.3955-2.5565, y = 0.295-0.698,
+# 0.161 m tall. P1-P4 on the face towards the water (x_header 0.8245 -> 2.3955) at z = 0.021,
+# 0.061, 0.101, 0.141; P5-P8 on the top (z = 0.161) at x_header 0.8035, 0.7635, 0.7235,
+# 0.6835 -> 2.4165, 2.4565, 2.4965, 2.5365. The header leaves the sensors' y to the test
+# document's Fig. 7: they are put on the box's centre line y = 0.4965 (aquagpusph's setup
+# puts them on the box's centre line too). Height probes in the file's numbering (its H1 is
+# the one nearest the reservoir, see the header): H1 x_header 1.488 -> 1.732, H2 0.992 ->
+# 2.228, H3 0.496 -> 2.724, H4 2.638 -> 0.582 (in the reservoir), on the tank's centre line
+# y = 0.5 (the header gives no y).
+SPHERIC_SENSORS = ",".join(
+    [f"P{k + 1}:2.3955:0.4965:{z}" for k, z in enumerate((0.021, 0.061, 0.101, 0.141))]
+    + [f"P{k + 5}:{x}:0.4965:0.161" for k, x in enumerate((2.4165, 2.4565, 2.4965, 2.5365))])
+SPHERIC_LEVELS = "1.732:0.5,2.228:0.5,2.724:0.5,0.582:0.5"
+_register(Case(
+    "spheric-test2-3d",
+    "SPHERIC Test 2 (Kleefsman et al. 2005): 3.22 x 1 x 1 m tank, water 1.228 x 1 x 0.55 m, "
+    "0.161 x 0.403 x 0.161 m box; pressures P1-P8 on the box, height probes H1-H4 "
+    "(x mirrored: reservoir at x = 0)",
+    # dx = 0.0611 m (9 particles over the 0.55 m depth): a smoke test (the box is 2-3
+    # particles tall, about 4 CPU-minutes to t = 2 s); the test document
+    # asks for 30 particles over the depth (dx ~ 0.018 m, ~108k fluid particles).
+    dict(dim=3, column_width=1.228, column_height=0.55, tank_length=3.22, tank_width=1.0,
+         downstream_depth=0.0, tank_height=1.0, dx=0.0611, t_end=2.0, sample_interval=0.01,
+         sound_speed=50.0,
+         obstacle_x0=2.3955, obstacle_x1=2.5565, obstacle_y0=0.295, obstacle_y1=0.698,
+         obstacle_height=0.161,
+         pressure_probes=SPHERIC_SENSORS, level_probes=SPHERIC_LEVELS,
+         snapshot_times=(0.0, 0.4, 1.0, 2.0)),
+    paper_dx=0.01, paper_dt=2.0e-5,
+))

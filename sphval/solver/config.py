@@ -40,6 +40,7 @@ class SimConfig:
     obstacle_x1: float = _f(0.0, "3D only: downstream face of the column [m]")
     obstacle_y0: float = _f(0.0, "3D only: side face of the column nearer y = 0 [m]")
     obstacle_y1: float = _f(0.0, "3D only: other side face of the column [m]")
+    obstacle_height: float = _f(0.0, "3D only: height of the obstacle's top face [m] (0 = as tall as the tank walls: a column)")
 
     # --- discretisation -----------------------------------------------------------------
     dx: float = _f(0.0025, "initial particle spacing [m] (paper: 0.001)")
@@ -86,6 +87,11 @@ class SimConfig:
     probe_x: float = _f(-1.0, "velocity probe position x [m] (negative: no probe)")
     probe_y: float = _f(0.0, "velocity probe position y [m] (3D: across the tank; 2D: height)")
     probe_z: float = _f(0.0, "3D only: velocity probe height [m]")
+    pressure_probes: str = _f("", "pressure probes 'NAME:x:z,...' (2D) or 'NAME:x:y:z,...' (3D) [m], written to probes.csv (see sphval.solver.probes)")
+    level_probes: str = _f("", "water-level gauges 'x1,x2,...' (2D) or 'x:y,...' (3D) [m], written to probes.csv")
+    probe_rate: float = _f(2000.0, "sampling rate of probes.csv [Hz] (values linearly interpolated between the steps bracketing each sample time)")
+    pressure_probe_offset: float = _f(1.0, "a pressure probe on a wall is evaluated this far into the fluid along the wall normal [units of h]")
+    probe_min_fill: float = _f(0.1, "a pressure probe is missing (empty) where the fluid fills less of its kernel support: sum over fluid of V_b W < this")
 
     # -- derived quantities ---------------------------------------------------------------
     @property
@@ -230,6 +236,13 @@ def validate(cfg: SimConfig) -> SimConfig:
     _range("density_error_limit", cfg.density_error_limit, 0.0, 10.0, lo_open=True)
     if cfg.front_min_neighbours < 0:
         raise ConfigError(f"front_min_neighbours={cfg.front_min_neighbours} is out of range; allowed >= 0")
+    _range("obstacle_height", cfg.obstacle_height, 0.0, 100.0)
+    _range("probe_rate", cfg.probe_rate, 0.0, 1e7, lo_open=True)
+    _range("pressure_probe_offset", cfg.pressure_probe_offset, 0.0, 4.0)
+    _range("probe_min_fill", cfg.probe_min_fill, 0.0, 1.0, lo_open=True)
+    from .probes import check_probes
+
+    check_probes(cfg)  # the probe lists parse and every point lies in the tank
     if cfg.probe_x >= 0 and cfg.probe_x > cfg.tank_length:
         raise ConfigError(f"probe_x={cfg.probe_x} is outside the tank; allowed [0, {cfg.tank_length}]")
     for t in cfg.snapshot_times:

@@ -12,7 +12,9 @@ Conventions (2D and 3D alike; the vertical axis is the last coordinate):
   the solid), the other two outside it. They are fixed, have zero velocity (no-slip), and
   their density evolves with the continuity equation (10) like the fluid's (the "dynamic"
   dummy-particle treatment); their pressure follows from EOS (15).
-* A square column (3D) is a box whose outermost ``wall_layers`` cells are wall particles.
+* A square column (3D) is a box whose outermost ``wall_layers`` cells are wall particles;
+  it reaches the top of the tank walls unless ``obstacle_height`` gives it a lower top face
+  (a box on the floor, SPHERIC Test 2), whose top layers are wall particles too.
 * Density is initialised hydrostatically: P = rho0 g (eta - z) with eta the local free
   surface, rho = rho0 + P / c^2 (the inverse of EOS (15)), so a column at rest starts in
   equilibrium. Wall particles take the hydrostatic value of the water above them.
@@ -84,8 +86,9 @@ def tank_geometry(cfg: SimConfig) -> TankGeometry:
             water.append(Box((cfg.column_width, 0.0, 0.0), (cfg.tank_length, B, cfg.downstream_depth)))
         obstacles = []
         if cfg.obstacle_x1 > cfg.obstacle_x0 and cfg.obstacle_y1 > cfg.obstacle_y0:
+            top = cfg.obstacle_height if cfg.obstacle_height > 0 else cfg.tank_height
             obstacles.append(Box((cfg.obstacle_x0, cfg.obstacle_y0, 0.0),
-                                 (cfg.obstacle_x1, cfg.obstacle_y1, cfg.tank_height)))
+                                 (cfg.obstacle_x1, cfg.obstacle_y1, top)))
     return TankGeometry(d, cfg.tank_length, cfg.tank_width, cfg.tank_height,
                         tuple(water), tuple(obstacles))
 

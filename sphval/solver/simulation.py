@@ -33,6 +33,7 @@ from .diagnostics import sample
 from .geometry import initial_state, tank_geometry
 from .kernels import make_kernel
 from .neighbours import build_pairs, needs_rebuild
+from .probes import ProbeSampler
 from .rhs import compute_rates, density_rate
 from .walls import outside_count, reflect_obstacles, reflect_tank
 
@@ -64,6 +65,7 @@ class SimulationResult:
     mass: np.ndarray
     kind: np.ndarray
     snapshots_written: list = field(default_factory=list)
+    probes: ProbeSampler | None = None  # the rows of probes.csv
 
     @property
     def particle_steps_per_s(self) -> float:
@@ -145,6 +147,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     radius = kernel.support * cfg.h + skin
     pairs = build_pairs(state.position, nf, radius)
     rates = compute_rates(cfg, kernel, pairs, state.position, state.velocity, state.density, mass, nf)
+    probes = ProbeSampler(cfg, geom, kernel, mass)
 
     rows = []
     reflections = 0
@@ -178,6 +181,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         if state.t + dt > cfg.t_end:
             dt, dt_limit = cfg.t_end - state.t, "output"
         counts[dt_limit] = counts.get(dt_limit, 0) + 1
+        probes.observe(state.t, dt, state.position, state.density, rates.pressure, init.kind)
         half = 0.5 * dt
         pos, vel, rho = state.position, state.velocity, state.density
         for d in range(cfg.dim):  # kick (fluid only: walls are fixed)
@@ -209,12 +213,13 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
             progress.update(state.t, state.step)
     if status == "completed" and rows[-1]["step"] != state.step:
         record()
+    probes.finish(state.t, state.position, state.density, rates.pressure, init.kind)
     if progress is not None:
         progress.update(state.t, state.step, force=True)
         progress.close()
     wall = time.perf_counter() - t0
     return SimulationResult(cfg, status, reason, rows, nf, n - nf, state.step, wall,
-                            pairs.n_builds, counts, state, mass, init.kind)
+                            pairs.n_builds, counts, state, mass, init.kind, probes=probes)
 
 
 def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:

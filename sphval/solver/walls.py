@@ -42,11 +42,15 @@ def reflect_obstacles(position, velocity, n_fluid: int, geom: TankGeometry) -> i
         inside = np.nonzero(box.contains(pos))[0]
         if inside.size == 0:
             continue
-        # penetration depth through each of the lateral faces (the column is taller than the water)
+        # penetration depth through each of the lateral faces, and through the top face of
+        # an obstacle lower than the tank walls (a full-height column has no reachable top)
         depths = []
         for d in range(geom.dim - 1):
             depths.append(pos[d, inside] - box.lo[d])  # through the low face
             depths.append(box.hi[d] - pos[d, inside])  # through the high face
+        if box.hi[-1] < geom.wall_height:
+            depths.append(np.full(inside.size, np.inf))  # no exit through the floor
+            depths.append(box.hi[-1] - pos[-1, inside])  # through the top face
         depths = np.stack(depths)
         face = np.argmin(depths, axis=0)
         for f in range(depths.shape[0]):
