@@ -17,6 +17,8 @@ What is compared:
   ``wet-bed``: the front against Stoker's bore (h1 > 0) or Ritter's front (h1 = 0),
   gate at x0 = a, while the exact front is inside the tank.
 * **estimator spread** -- max minus min Z among the estimators, RMS and max over time.
+* **impact pressures and levels** -- ``probes.csv`` against Lobovsky et al. (2014) or
+  SPHERIC Test 2, when the run's geometry is the experiment's (:mod:`.pressure`).
 
 A reference whose n^2 differs from the run's is skipped (with the reason recorded) when
 the default set is used, and is an error (:class:`ReferenceMismatchError`) when it was
@@ -36,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from . import impact
+from . import pressure
 from ..io.atomic import write_text_atomic
 from . import metrics as M
 from .analytical import ritter_front_position, stoker_front_position, stoker_state
@@ -355,6 +358,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
 
     result["analytical"] = _analytical(cfg, t, fronts_x, a, H0, g)
     result["impact"] = _impact(cfg, ts) if reference is None else None
+    result["pressure"] = pressure.compare_probes(run_dir, cfg) if reference is None else None
     named = {k: v for k, v in fronts_Z.items() if k in cols}
     result["estimator_spread"] = M.estimator_spread(T, named)
 
@@ -384,6 +388,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
             "peak_time_after_onset_exp_s", "quasi_steady_sim_N", "quasi_steady_exp_N")})
     if "velocity" in imp:
         result["summary"]["probe_rms_u_m_per_s"] = imp["velocity"].get("rms_m_per_s")
+    result["summary"].update(pressure.summary(result["pressure"]))
 
     result = _jsonable(result)
     _write_json_atomic(run_dir / "metrics.json", result)
@@ -486,6 +491,7 @@ def format_table(metrics: dict) -> str:
             lines.append(f"    RMS du {_fmt(ve.get('rms_m_per_s')).strip()} m/s  "
                          f"max|du| {_fmt(ve.get('max_abs_m_per_s')).strip()} m/s"
                          + (f"  note: {ve['reason']}" if ve.get("reason") else ""))
+    lines += pressure.format_lines(metrics.get("pressure"))
     sp = metrics.get("estimator_spread")
     if sp:
         lines.append("")

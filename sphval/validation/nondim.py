@@ -10,6 +10,8 @@ Conventions (a = initial column width, H0 = initial column height, n^2 = H0/a):
 * front position  Z   = z / a                    (:func:`front_position`)
 * height time     tau = t * sqrt(g/a)            (:func:`height_time`, no factor n)
 * residual height H   = eta / H0                 (:func:`residual_height`)
+* impact time     T   = t * sqrt(g/H0)           (:func:`impact_time`, Lobovsky et al. 2014)
+* impact pressure P   = p / (rho g H0)           (:func:`impact_pressure`)
 
 All functions accept scalars or numpy arrays and return floats or float arrays.
 """
@@ -27,6 +29,10 @@ __all__ = [
     "front_position_to_metres",
     "height_time",
     "height_time_to_seconds",
+    "impact_pressure",
+    "impact_pressure_to_pascal",
+    "impact_time",
+    "impact_time_to_seconds",
     "martin_moyce_time",
     "martin_moyce_time_to_seconds",
     "residual_height",
@@ -109,3 +115,34 @@ def residual_height_to_metres(H, H0: float):
     """Inverse of :func:`residual_height`: eta = H * H0 [m]."""
     H0 = _positive("H0", H0)
     return _asfloat(np.asarray(H, dtype=float) * H0)
+
+
+# --- impact pressures (Lobovsky et al. 2014 conventions: H = initial water height) --------
+def impact_time(t, H: float, g: float = G_DEFAULT):
+    """Impact time T = t * sqrt(g / H) (Lobovsky et al. 2014; H the initial water height)."""
+    H = _positive("H", H)
+    g = _positive("g", g)
+    return _asfloat(np.asarray(t, dtype=float) * np.sqrt(g / H))
+
+
+def impact_time_to_seconds(T, H: float, g: float = G_DEFAULT):
+    """Inverse of :func:`impact_time`: t = T / sqrt(g / H) [s]."""
+    H = _positive("H", H)
+    g = _positive("g", g)
+    return _asfloat(np.asarray(T, dtype=float) / np.sqrt(g / H))
+
+
+def impact_pressure(p, rho: float, H: float, g: float = G_DEFAULT):
+    """Dimensionless pressure p / (rho g H) (``p`` in Pa, gauge)."""
+    rho = _positive("rho", rho)
+    H = _positive("H", H)
+    g = _positive("g", g)
+    return _asfloat(np.asarray(p, dtype=float) / (rho * g * H))
+
+
+def impact_pressure_to_pascal(P, rho: float, H: float, g: float = G_DEFAULT):
+    """Inverse of :func:`impact_pressure`: p = P rho g H [Pa]."""
+    rho = _positive("rho", rho)
+    H = _positive("H", H)
+    g = _positive("g", g)
+    return _asfloat(np.asarray(P, dtype=float) * rho * g * H)

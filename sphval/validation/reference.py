@@ -67,6 +67,7 @@ class ReferenceSpec:
     n2: float | None  # aspect ratio H0/a of the experiment; None if not a column collapse
     a_m: float | None  # experiment's column width a [m]; None if not applicable
     description: str
+    select: tuple | None = None  # (column, value): only the rows of a long-format file with it
 
 
 @dataclass
@@ -92,6 +93,15 @@ class ReferenceSeries:
 
 _MM = "martin_moyce_1952"
 _YP = "yeh_petroff"
+_LB = "lobovsky_2014"
+_KL = "spheric_test2/kleefsman2005_pressures_heights.csv"
+
+#: Lobovsky et al. (2014): water column a = 0.600 m, H = 0.300 m (n^2 = 0.5).
+LOBOVSKY_A_M = 0.600
+LOBOVSKY_H_M = 0.300
+#: Kleefsman et al. (2005), SPHERIC Test 2: water 1.228 m long, 0.55 m deep.
+SPHERIC_A_M = 1.228
+SPHERIC_H_M = 0.55
 
 #: Registry of named reference series.
 REFERENCES: dict[str, ReferenceSpec] = {
@@ -126,6 +136,41 @@ REFERENCES: dict[str, ReferenceSpec] = {
         "Yeh & Petroff: streamwise velocity at x = 0.814 m [m/s] vs t [s] "
         "(t = 0 ~ bore arrival)",
     ),
+    # Lobovsky et al. (2014), H = 300 mm: T = t sqrt(g/H), p/(rho g H)
+    "lobovsky-sensor2-p025": ReferenceSpec(
+        f"{_LB}/pressure_H300_sensor2_percentiles.csv", "pressure", "T", "p025",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        "Lobovsky et al. (2014) sensor 2 (z = 15 mm): 2.5 % percentile of the repeats, "
+        "p/(rho g H) vs T = t sqrt(g/H)",
+    ),
+    "lobovsky-sensor2-median": ReferenceSpec(
+        f"{_LB}/pressure_H300_sensor2_percentiles.csv", "pressure", "T", "p50",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        "Lobovsky et al. (2014) sensor 2 (z = 15 mm): median of the repeats, "
+        "p/(rho g H) vs T = t sqrt(g/H)",
+    ),
+    "lobovsky-sensor2-p975": ReferenceSpec(
+        f"{_LB}/pressure_H300_sensor2_percentiles.csv", "pressure", "T", "p975",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        "Lobovsky et al. (2014) sensor 2 (z = 15 mm): 97.5 % percentile of the repeats, "
+        "p/(rho g H) vs T = t sqrt(g/H)",
+    ),
+    **{f"lobovsky-sensor{k}": ReferenceSpec(
+        f"{_LB}/pressure_H300_sensors_1_3_4_digitised.csv", "pressure", "T", "p",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        f"Lobovsky et al. (2014) sensor {k} (z = {z} mm): one digitised curve, "
+        "p/(rho g H) vs T = t sqrt(g/H)", select=("sensor", k),
+    ) for k, z in ((1, 3), (3, 30), (4, 80))},
+    # Kleefsman et al. (2005), SPHERIC Test 2: t [s], p [Pa], heights [m]
+    **{f"spheric-{name}": ReferenceSpec(
+        _KL, "pressure", "t_s", name, SPHERIC_H_M / SPHERIC_A_M, SPHERIC_A_M,
+        f"SPHERIC Test 2 (Kleefsman et al. 2005): pressure {name} on the box [Pa] vs t [s]",
+    ) for name in ("P1", "P3", "P5", "P7")},
+    **{f"spheric-{name}": ReferenceSpec(
+        _KL, "level", "t_s", name, SPHERIC_H_M / SPHERIC_A_M, SPHERIC_A_M,
+        f"SPHERIC Test 2 (Kleefsman et al. 2005): water height {name} [m] vs t [s] "
+        "(the file's numbering: H2 at x = 0.992 m, H4 at 2.638 m in the reservoir)",
+    ) for name in ("H2", "H4")},
 }
 
 PRIMARY_FRONT_REFERENCE = "martin-moyce-table2"
@@ -181,7 +226,7 @@ def _source_from_header(header: list[str]) -> str:
     for line in header:
         text = line.lstrip("#").strip()
         low = text.lower()
-        if low.startswith(("original publication", "publications", "experiment:")):
+        if low.startswith(("original publication", "publication", "experiment:")):
             pubs.append(text.split(":", 1)[1].strip())
         elif low.startswith("found in"):
             found.append(text.split(":", 1)[1].strip())
@@ -199,6 +244,11 @@ def load_reference(name: str) -> ReferenceSeries:
         raise FileNotFoundError(f"reference data file for {name!r} not found: {path}")
     header, body = _split_csv(path)
     frame = pd.read_csv(io.StringIO(body))
+    if spec.select is not None:
+        col, value = spec.select
+        if col not in frame.columns:
+            raise ValueError(f"{path}: column {col!r} missing (have {list(frame.columns)})")
+        frame = frame[frame[col] == value]
     for col in (spec.x_col, spec.y_col):
         if col not in frame.columns:
             raise ValueError(f"{path}: column {col!r} missing (have {list(frame.columns)})")
