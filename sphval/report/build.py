@@ -21,6 +21,7 @@ from .analysis import (
 )
 from .data import Run, fmt_value, params_label, scan_runs, sort_key, sweep_axes
 from .html import Table, details, esc, figure_html, json_block, num, page
+from .pressure import pressure_section
 
 __all__ = ["build_report"]
 
@@ -597,6 +598,9 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
         if runs3d:
             sections.append(("impact3d", "3D: column impact",
                              _impact3d_section(fw, runs3d, caxes, cites)))
+        psec = pressure_section(fw, completed + failed, cites)  # None without probes.csv
+        if psec is not None:
+            sections.append(("pressure", "Impact pressures and water levels", psec))
         sections += [
             ("diagnostics", "Diagnostics", _diagnostics_section(fw, completed, caxes)),
         ]

@@ -111,8 +111,13 @@ def band_fraction(T, P, T_ref, lo_ref, hi_ref, window) -> dict:
     lo = np.interp(T[sel], T_ref, lo_ref)
     hi = np.interp(T[sel], T_ref, hi_ref)
     inside = (P[sel] >= lo) & (P[sel] <= hi)
-    return {"fraction": float(inside.mean()), "n_used": n,
-            "covered_T": [float(T[sel][0]), float(T[sel][-1])], "reason": None}
+    covered = [float(T[sel][0]), float(T[sel][-1])]
+    step = float(np.median(np.diff(T))) if T.size > 1 else 0.0
+    whole = covered[1] >= min(window[1], T_ref[-1]) - 1.5 * step
+    return {"fraction": float(inside.mean()), "n_used": n, "covered_T": covered,
+            "whole_window": bool(whole),
+            "reason": None if whole else f"the run covers T = {covered[0]:.2f}-{covered[1]:.2f} "
+                                         f"of {list(window)} only"}
 
 
 def first_peak(x, y, onset_level: float, window: float) -> dict:
@@ -400,6 +405,9 @@ def format_lines(block: dict | None) -> list[str]:
                 lines.append(f"  {name:<8} {kind:<9} {_f(band, '.3f'):>6} {_f(on, '.3f'):>8} "
                              f"{_f(pk, '.3f'):>7} {_f(pt, '.3f'):>7} {_f(imp, '.3f'):>8}")
             lines.append(f"  {name:<8} missing (dry) samples: {_f(b['missing_fraction'], '.1%')}")
+            band = b["raw"].get("band") or {}
+            if band.get("reason"):
+                lines.append(f"  {name:<8} note: {band['reason']}")
     else:
         lines.append(f"  convention: {conv.get('spheric')}")
         lines.append(f"  {'sensor':<6} {'signal':<9} {'onset s':>8} {'peak Pa':>9} {'peak s':>7} "
