@@ -169,7 +169,7 @@ REFERENCES: dict[str, ReferenceSpec] = {
     **{f"spheric-{name}": ReferenceSpec(
         _KL, "level", "t_s", name, SPHERIC_H_M / SPHERIC_A_M, SPHERIC_A_M,
         f"SPHERIC Test 2 (Kleefsman et al. 2005): water height {name} [m] vs t [s] "
-        "(the file's numbering: H2 at x = 0.992 m, H4 at 2.638 m in the reservoir)",
+        "(the file's numbering: H2 at x_header = 0.992 m, H4 at x_header = 2.638 m, in the reservoir)",
     ) for name in ("H2", "H4")},
 }
 
