@@ -132,17 +132,22 @@ def first_peak(x, y, onset_level: float, window: float) -> dict:
     on = x[above[0]]
     sel = (x >= on) & (x <= on + window)
     k = np.flatnonzero(sel)[int(np.argmax(y[sel]))]
-    return {"onset": float(on), "peak": float(y[k]), "peak_time": float(x[k]), "reason": None}
+    step = float(np.median(np.diff(x))) if x.size > 1 else 0.0
+    complete = bool(x[-1] >= on + window - 1.5 * step)
+    return {"onset": float(on), "peak": float(y[k]), "peak_time": float(x[k]),
+            "reason": None if complete else f"the signal ends at {x[-1]:.4g}, before onset + {window:g}"}
 
 
 def impulse(x, y, start: float | None, window: float) -> float | None:
-    """Trapezoidal integral of y dx over [start, start + window] (None without a start)."""
+    """Trapezoidal integral of y dx over [start, start + window]; None without a start or
+    when the signal ends before start + window (an incomplete impulse is not reported)."""
     if start is None:
         return None
     x = np.asarray(x, dtype=float)
     y = np.nan_to_num(np.asarray(y, dtype=float), nan=0.0)
     sel = (x >= start) & (x <= start + window)
-    if sel.sum() < 2:
+    step = float(np.median(np.diff(x))) if x.size > 1 else 0.0
+    if sel.sum() < 2 or x[-1] < start + window - 1.5 * step:
         return None
     return float(np.trapezoid(y[sel], x[sel]))
 

@@ -39,6 +39,8 @@ def test_first_peak_onset_and_impulse_of_a_pulse():
     # impulse of a pure triangle-free plateau: integral of 1 over 0.5 = 0.5
     assert PM.impulse(T, np.ones_like(T), 1.0, 0.5) == pytest.approx(0.5, rel=1e-9)
     assert PM.impulse(T, P, None, 0.5) is None
+    assert PM.impulse(T, P, 6.8, 0.5) is None  # the signal ends before the window does
+    assert PM.first_peak(T[T < 2.7], P[T < 2.7], 0.1, 0.5)["reason"]  # incomplete window flagged
     assert PM.first_peak(T, np.zeros_like(T), 0.1, 0.5)["peak"] is None
 
 
