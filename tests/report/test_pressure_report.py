@@ -65,3 +65,29 @@ def test_no_probes_no_section(tmp_path):
     (d / "COMPLETE").write_text("completed")
     html = build_report("x", tmp_path / "results", tmp_path / "reports").read_text()
     assert "Impact pressures and water levels" not in html
+
+
+def test_spheric_section(tmp_path):
+    """A SPHERIC run (a few real steps, synthetic probes.csv): figures and both tables."""
+    cfg = resolve("spheric-test2-3d", {"t_end": 0.001, "snapshot_times": ()})
+    d = tmp_path / "results" / "runs" / "sph"
+    run_to_directory(cfg, d, progress=False)
+    t = np.arange(0, 2.0 + 1e-9, 1 / cfg.probe_rate)
+    frame = pd.DataFrame({"t_s": t})
+    for k in range(1, 9):
+        frame[f"p_P{k}_Pa"] = np.interp(t, *[getattr(load_reference("spheric-P1"), a) for a in "xy"])
+    for k, name in ((1, None), (2, "H2"), (3, None), (4, "H4")):
+        ref = load_reference(f"spheric-{name}") if name else None
+        frame[f"level_{k}_m"] = np.interp(t, ref.x, ref.y) if ref else 0.0
+    frame.to_csv(d / "probes.csv", index=False)
+    compare_run(d)
+    (d / "run.json").write_text(json.dumps({"key": "sph", "label": "sph", "experiments": ["s"],
+                                            "status": "completed", "reason": None, "params": {}}))
+    (d / "COMPLETE").write_text("completed")
+    index = build_report("s", tmp_path / "results", tmp_path / "reports")
+    html = index.read_text()
+    assert "SPHERIC Test 2" in html and "Water heights" in html
+    assert (index.parent / "figures" / "pressure_spheric.png").is_file()
+    m = json.loads((d / "metrics.json").read_text())
+    assert m["pressure"]["levels"]["H2"]["rms"] < 1e-3
+    assert f"{m['pressure']['sensors']['P1']['raw']['peak']:.0f}" in html
