@@ -11,11 +11,13 @@ import platform
 import subprocess
 from pathlib import Path
 
+import meshio
 import numpy as np
 import pandas as pd
 import scipy
 
 from .. import __version__
+from . import rundir
 from .atomic import write_atomic, write_text_atomic
 from ..solver.config import SimConfig
 from ..solver.simulation import Progress, SimulationResult, simulate
@@ -70,8 +72,6 @@ def save_vtk_snapshot(directory: Path, index: int, state, pressure, kind) -> Pat
     """A 3D snapshot as VTK XML unstructured grid (``.vtu``, opens in ParaView): every
     particle a vertex cell, with velocity, speed, pressure, density and kind as point data.
     Written with meshio, which handles the binary encoding and the XML schema."""
-    import meshio
-
     points = np.ascontiguousarray(state.position.T, dtype=float)
     n = points.shape[0]
     velocity = np.ascontiguousarray(state.velocity.T, dtype=float)
@@ -143,7 +143,7 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
         write_pvd(snaps, vtk_times)
     if result.probes is not None and result.probes.active:  # probes.csv: docs/run-format.md
         probe_frame = pd.DataFrame(result.probes.table(), columns=result.probes.columns)
-        write_atomic(out / "probes.csv", lambda tmp: probe_frame.to_csv(tmp, index=False, float_format="%.9g"))
+        write_atomic(out / rundir.PROBES, lambda tmp: probe_frame.to_csv(tmp, index=False, float_format="%.9g"))
     frame = pd.DataFrame(result.rows)
     write_atomic(out / "timeseries.csv", lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
     meta = result_meta(result)

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..io import rundir
 from ..solver.config import scheme_of
 from ..validation.nondim import impact_pressure, impact_time
 from ..validation.pressure import LOWPASS_HZ, LOWPASS_ORDER, lowpass
@@ -27,7 +28,7 @@ LOBOVSKY_P_LABEL = "p/(ρ₀gH)"
 
 
 def _probes(run: Run) -> pd.DataFrame | None:
-    path = Path(run.path) / "probes.csv"
+    path = Path(run.path) / rundir.PROBES
     if not path.is_file():
         return None
     try:
@@ -263,7 +264,7 @@ def pressure_section(fw: FigureWriter, runs: list[Run], cites: set) -> str | Non
     """HTML of the impact-pressure section, or None when no run has probes.csv. Failed runs
     (e.g. stopped by the density-error guard at the impact) are shown up to where they
     stopped, marked failed, with the part of the window they cover."""
-    with_probes = [r for r in runs if (Path(r.path) / "probes.csv").is_file()]
+    with_probes = [r for r in runs if (Path(r.path) / rundir.PROBES).is_file()]
     if not with_probes:
         return None
     lob = [r for r in with_probes if (_block(r) or {}).get("experiment") == "lobovsky-2014"]

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..io import rundir
 from .nondim import G_DEFAULT, impact_pressure, impact_time
 from .reference import LOBOVSKY_H_M, SPHERIC_H_M, load_reference
 
@@ -328,25 +329,31 @@ def _spheric(cfg: dict, frame: pd.DataFrame) -> dict:
     return out
 
 
-def compare_probes(run_dir, cfg: dict) -> dict | None:
-    """The ``pressure`` block of metrics.json, or None when the run has no probes.csv."""
-    path = Path(run_dir) / "probes.csv"
+EXPERIMENTS = {"lobovsky-2014": (LOBOVSKY_GEOMETRY, "_lobovsky"),
+               "spheric-test2": (SPHERIC_GEOMETRY, "_spheric")}
+
+
+def compare_probes(run_dir, cfg: dict, declared: str | None) -> dict | None:
+    """The ``pressure`` block of metrics.json for the experiment the case declares
+    (``Comparisons.pressure``); None when the run has no probes.csv. A run whose geometry
+    was changed from the experiment's (``--set``) is not compared, with the reason."""
+    path = Path(run_dir) / rundir.PROBES
     if not path.is_file():
         return None
+    if declared is None:
+        return {"reason": "the case declares no pressure experiment; probes.csv not compared"}
+    if declared not in EXPERIMENTS:
+        return {"reason": f"unknown pressure experiment {declared!r}; known: {', '.join(EXPERIMENTS)}"}
     frame = pd.read_csv(path)
-    if "t_s" not in frame.columns or len(frame) < 2:
+    if rundir.T_COLUMN not in frame.columns or len(frame) < 2:
         return {"reason": "probes.csv has no t_s column or fewer than 2 rows"}
-    reasons = {}
-    for name, geometry, fn in (("lobovsky-2014", LOBOVSKY_GEOMETRY, _lobovsky),
-                               ("spheric-test2", SPHERIC_GEOMETRY, _spheric)):
-        why = _mismatch(cfg, geometry)
-        if why is None:
-            res = fn(cfg, frame)
-            res.update(reason=None, conventions=CONVENTIONS)
-            return res
-        reasons[name] = why
-    return {"reason": "no experiment with this geometry: "
-                      + "; ".join(f"{k}: {v}" for k, v in reasons.items())}
+    geometry, fn = EXPERIMENTS[declared]
+    why = _mismatch(cfg, geometry)
+    if why is not None:
+        return {"reason": f"not compared with {declared}: {why}"}
+    res = globals()[fn](cfg, frame)
+    res.update(reason=None, conventions=CONVENTIONS)
+    return res
 
 
 # ----------------------------------------------------------------------------- output

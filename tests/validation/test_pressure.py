@@ -136,11 +136,16 @@ def test_compare_lobovsky_checks_the_sensor_position(tmp_path):
     assert "sensor2" not in m["pressure"]["sensors"]
 
 
-def test_compare_other_geometry_is_not_compared(tmp_path):
+def test_compare_undeclared_case_or_changed_geometry_is_not_compared(tmp_path):
     frame = pd.DataFrame({"t_s": [0.0, 0.001], "p_a_Pa": [1.0, 1.0]})
     d, _ = _run_dir(tmp_path, "hydrostatic-tank", frame, {"pressure_probes": "a:0.2:0.05"})
     m = C.compare_run(d)
-    assert m["pressure"]["reason"].startswith("no experiment with this geometry")
+    assert m["pressure"]["reason"].startswith("the case declares no pressure experiment")
+    frame = pd.DataFrame({"t_s": [0.0, 0.001], "p_sensor2_Pa": [1.0, 1.0]})
+    d, _ = _run_dir(tmp_path, "lobovsky-2d", frame, {"column_height": 0.2})
+    m = C.compare_run(d)
+    assert m["pressure"]["reason"] == ("not compared with lobovsky-2014: column_height = 0.2 "
+                                       "(the experiment: 0.3)")
 
 
 def test_compare_spheric_with_the_experiment_itself(tmp_path):
