@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from ..io import rundir
-from ..solver.config import scheme_of
+from ..solver.config import FIELDS, scheme_of
 from ..validation.nondim import impact_pressure, impact_time
 from ..validation.pressure import LOWPASS_HZ, LOWPASS_ORDER, lowpass
 from ..validation.reference import LOBOVSKY_H_M, load_reference
@@ -42,9 +42,18 @@ def _block(run: Run) -> dict | None:
     return b if isinstance(b, dict) and not b.get("reason") else None
 
 
+def _variant(run: Run) -> str:
+    """The run's scheme, plus its density-error guard where that is not the default."""
+    text = scheme_of(run.config)
+    limit = run.config.get("density_error_limit", FIELDS["density_error_limit"].default)
+    if limit != FIELDS["density_error_limit"].default:
+        text += f", guard {limit:g}"
+    return text
+
+
 def _label(run: Run) -> str:
-    scheme = scheme_of(run.config)
-    short = {"paper as written": "paper", "default": "default"}.get(scheme, scheme)
+    scheme = _variant(run)
+    short = scheme.replace("paper as written", "paper")
     text = f"{short}, dx={run.dx:g}" if run.dx is not None else short
     if not run.completed:
         t = run.meta.get("t_reached_s")
@@ -64,7 +73,7 @@ def _lobovsky_figures(fw: FigureWriter, runs: list[Run], cites: set) -> list:
     figs = []
     fig, axes = fw.new(len(schemes), 1, width=7.6, height=3.0 * len(schemes), sharex=True)
     for ax, scheme in zip(axes[:, 0], schemes):
-        ax.fill_between(lo.x, lo.y, hi.y, color="0.8", label="experiment 2.5-97.5 %")
+        ax.fill_between(lo.x, lo.y, hi.y, color="0.8", label="experiment 2.5-97.5 %", rasterized=True)
         ax.plot(med.x, med.y, color="k", lw=1.0, label="experiment median")
         for i, r in enumerate(_order([r for r in runs if scheme_of(r.config) == scheme])):
             fr = _probes(r)
@@ -76,7 +85,7 @@ def _lobovsky_figures(fw: FigureWriter, runs: list[Run], cites: set) -> list:
             rho0 = float(r.config.get("rho0", 1000.0))
             st = style(i)
             ax.plot(T, impact_pressure(np.nan_to_num(raw), rho0, LOBOVSKY_H_M, r.g),
-                    color=st["color"], lw=0.5, alpha=0.35)
+                    color=st["color"], lw=0.5, alpha=0.35, rasterized=True)
             ax.plot(T, impact_pressure(lowpass(t, raw), rho0, LOBOVSKY_H_M, r.g),
                     label=f"{_label(r)} (filtered; raw pale)", **st)
         ax.set_title(f"sensor 2 (z = 15 mm), {scheme}", fontsize=9)
@@ -142,7 +151,7 @@ def _spheric_figures(fw: FigureWriter, runs: list[Run], cites: set) -> list:
             y = fr[c].to_numpy(dtype=float)
             st = style(i)
             if col is not None:
-                ax.plot(t, np.nan_to_num(y), color=st["color"], lw=0.5, alpha=0.35)
+                ax.plot(t, np.nan_to_num(y), color=st["color"], lw=0.5, alpha=0.35, rasterized=True)
                 ax.plot(t, lowpass(t, y), label=f"{_label(r)} (filtered; raw pale)", **st)
             else:
                 ax.plot(t, y, label=_label(r), **st)
@@ -161,15 +170,17 @@ def _spheric_figures(fw: FigureWriter, runs: list[Run], cites: set) -> list:
 
 def _effects_figure(fw: FigureWriter, runs: list[Run], metrics: list[tuple[str, str, str]],
                     stem: str, caption: str):
-    """x = dx (log), one line per scheme, one panel per metric (raw solid, filtered dashed)."""
-    schemes = sorted({scheme_of(r.config) for r in runs})
+    """x = dx (log), one line per scheme variant, one panel per metric (raw solid, filtered
+    dashed); completed runs only (a failed run's metrics cover part of the window)."""
+    runs = [r for r in runs if r.completed]
+    schemes = sorted({_variant(r) for r in runs})
     if len({r.dx for r in runs}) < 2 and len(schemes) < 2:
         return None
     fig, axes = fw.new(1, len(metrics), width=3.4 * len(metrics), height=3.0)
     for ax, (key, exp_key, ylabel) in zip(axes[0], metrics):
         exp_val = None
         for i, scheme in enumerate(schemes):
-            rs = sorted([r for r in runs if scheme_of(r.config) == scheme], key=lambda r: r.dx)
+            rs = sorted([r for r in runs if _variant(r) == scheme], key=lambda r: r.dx)
             for suffix, ls in (("", "-"), ("_f", "--")):
                 xs = [r.dx for r in rs if (r.metrics or {}).get("summary", {}).get(key + suffix) is not None]
                 ys = [r.metrics["summary"][key + suffix] for r in rs
@@ -182,6 +193,9 @@ def _effects_figure(fw: FigureWriter, runs: list[Run], metrics: list[tuple[str, 
         if exp_val is not None:
             ax.axhline(exp_val, color="k", lw=0.8, label="experiment")
         ax.set_xscale("log")
+        ticks = sorted({r.dx for r in runs})
+        ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
+        ax.minorticks_off()
         ax.set_xlabel("dx [m]")
         ax.set_ylabel(ylabel)
     axes[0, 0].legend(fontsize=6)
@@ -212,7 +226,7 @@ def _lobovsky_table(runs: list[Run]) -> str:
         for kind in ("raw", "filtered"):
             m = s2[kind]
             cov = m["band"].get("covered_T")
-            t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(scheme_of(r.config)),
+            t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(_variant(r)),
                    num(r.dx, ".4g"), _status(r), kind,
                    num(m["band"]["fraction"], ".3f", m["band"].get("reason")),
                    f"{cov[0]:.2f}-{cov[1]:.2f}" if cov else "–",
@@ -230,7 +244,7 @@ def _lobovsky_other_table(runs: list[Run]) -> str:
             s = ((_block(r) or {}).get("sensors") or {}).get(k)
             if s is None:
                 continue
-            t.row([esc(r.label), esc(scheme_of(r.config)), num(r.dx, ".4g"), k,
+            t.row([esc(r.label), esc(_variant(r)), num(r.dx, ".4g"), k,
                    num(s["raw"].get("peak"), ".3f"), num(s["filtered"].get("peak"), ".3f"),
                    num(s["experiment"].get("peak"), ".3f"), num(s["raw"].get("peak_time"), ".3f"),
                    num(s["filtered"].get("peak_time"), ".3f"),
@@ -248,7 +262,7 @@ def _spheric_table(runs: list[Run]) -> str:
             for kind in ("experiment", "raw", "filtered"):
                 m = s[kind]
                 t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>',
-                       esc(scheme_of(r.config)), num(r.dx, ".4g"), name, kind,
+                       esc(_variant(r)), num(r.dx, ".4g"), name, kind,
                        num(m.get("onset"), ".3f", m.get("reason")), num(m.get("peak"), ".0f"),
                        num(m.get("peak_time"), ".3f"),
                        num(m.get("quasi_steady_mean"), ".0f", m.get("quasi_steady_reason"))])
@@ -287,8 +301,8 @@ def pressure_section(fw: FigureWriter, runs: list[Run], cites: set) -> str | Non
                       ("p2_peak_T", "p2_peak_T_exp", "first peak T"),
                       ("p2_impulse", "p2_impulse_exp", "first-impact impulse")],
             "pressure_lobovsky_effects",
-            "Effect of dx and of the scheme on the sensor-2 metrics (raw solid, filtered dashed; "
-            "black: the experiment's median).")
+            "Effect of dx and of the scheme on the sensor-2 metrics, completed runs (raw solid, "
+            "filtered dashed; black: the experiment's median).")
         if fig is not None:
             out.append("<h4>Effect of dx and of the scheme</h4>" + figure_html(fig))
     if sph:
