@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io import rundir
+from ..io.atomic import prepare_dir
 from ..io.rundir import RunDirError
 from ..validation import convergence, curves
 from .cache import COMPLETED, ResultStore
@@ -72,16 +73,30 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
             failures.append(f"{r.label}: run {status}" + (f" ({info.get('reason')})"
                                                            if info.get("reason") else ""))
             continue
-        if esc is None or esc > th["max_escaped"]:
+        if not isinstance(esc, (int, float)) or esc > th["max_escaped"]:
             failures.append(f"{r.label}: {esc} escaped particles (allowed {th['max_escaped']})")
-        curves.append((r, front_curve(d)))
+        try:
+            curve = front_curve(d)
+        except (OSError, ValueError, KeyError, TypeError) as exc:  # files give no Z(T)
+            failures.append(f"{r.label}: no front curve ({type(exc).__name__}: "
+                            f"{str(exc).splitlines()[0] if str(exc) else 'unreadable'})")
+            continue
+        if len(curve[0]) < 2 or not np.isfinite(curve[1]).any():
+            failures.append(f"{r.label}: no front curve (fewer than 2 finite samples)")
+            continue
+        curves.append((r, curve))
 
     lines.append("")
     lines.append(f"self-convergence of Z(T) (default estimator), RMS over "
                  f"0 <= T <= {th['t_max_T']:g}:")
+    diffs = None
     if len(curves) == len(runs) and len(runs) >= 3:
-        _, diffs = convergence.self_convergence([c for _, c in curves], th["t_max_T"],
-                                                int(th["n_grid"]))
+        try:
+            _, diffs = convergence.self_convergence([c for _, c in curves], th["t_max_T"],
+                                                    int(th["n_grid"]))
+        except ValueError as exc:  # e.g. the runs share no T range
+            failures.append(f"self-convergence: {exc}")
+    if diffs is not None:
         dxs = [r.cfg.dx for r, _ in curves]
         for i, e in enumerate(diffs):
             lines.append(f"  e{i + 1} = |Z(dx={dxs[i]:g}) - Z(dx={dxs[i + 1]:g})| = {e:.4f}")
@@ -106,7 +121,7 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
                  f"resolution (estimator {finest.get('estimator', '?')}, after the best time "
                  f"shift {_s(finest.get('best_shift_T'))} in T): RMS dZ = {_s(rms)} "
                  f"(limit {limit:g}; unshifted {_s(finest.get('front_rms_Z'))})")
-    if rms is None:
+    if not isinstance(rms, (int, float)) or isinstance(rms, bool):
         failures.append("no shifted front error at the finest resolution")
     elif not rms < limit:
         failures.append(f"shifted RMS front error {rms:.3f} >= {limit:g}")
@@ -121,9 +136,13 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
 
 
 def run_check(name: str, results="results", jobs: int | None = None,
-              progress: bool | None = None) -> int:
-    exp = load_experiment(name)  # validates the [check] table too
-    run_sweep(exp, results, jobs=jobs, progress=progress)
+              progress: bool | None = None, max_particles: int | None = None) -> int:
+    from .sweep import plan
+
+    exp = load_experiment(name)  # validates the [check] table (types and ranges) too
+    plan(exp, ResultStore(results), max_particles=max_particles)  # size: before writing
+    prepare_dir(results, "--results")
+    run_sweep(exp, results, jobs=jobs, progress=progress, max_particles=max_particles)
     passed, text = evaluate(exp, results)
     print(text)
     return 0 if passed else 1

@@ -12,11 +12,12 @@ import os
 import sys
 from pathlib import Path
 
+from ..io.atomic import OutputError, check_slug, prepare_dir
 from ..solver.config import ConfigError
 from .cache import ResultStore
 from .check import run_check
 from .experiments import load_experiment
-from .sweep import analyse_runs, format_plan, plan, run_sweep
+from .sweep import analyse_runs, check_scheduler, format_plan, plan, run_sweep
 
 DEFAULT_RESULTS = "results"
 DEFAULT_REPORTS = "reports"
@@ -41,6 +42,16 @@ def _report_out(out) -> Path:
     return Path(out) if out else Path(DEFAULT_REPORTS)
 
 
+def _results_dir(path, create: bool) -> Path:
+    """``--results``: a folder (created when ``create``); one-line error otherwise."""
+    p = Path(path)
+    if not create:
+        if p.exists() and not p.is_dir():
+            raise OutputError(f"--results {str(p)!r} exists and is not a directory")
+        return p
+    return prepare_dir(p, "--results")
+
+
 def _build_report(experiment_name: str, results, out_dir):
     """sphval.report.build_report, imported here because the report stage (matplotlib)
     takes a second to import and only the commands that build a report need it."""
@@ -55,8 +66,9 @@ def cmd_sweep(args) -> int:
         raise UsageError("--force already reruns failed runs; give one of --force, --retry-failed")
     jobs = args.jobs
     if args.dry_run:
+        _results_dir(args.results, create=False)
         planned = plan(exp, ResultStore(args.results), force=args.force,
-                       retry_failed=args.retry_failed)
+                       retry_failed=args.retry_failed, max_particles=args.max_particles)
         print(format_plan(exp, planned, jobs or os.cpu_count() or 1))
         return 0
     if args.scheduler:
@@ -64,16 +76,23 @@ def cmd_sweep(args) -> int:
             import dask.distributed  # noqa: F401
         except ImportError:
             raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
+        check_scheduler(args.scheduler)  # a bad address or no scheduler: nothing written
+    # the particle limit and the results folder are checked before anything is written
+    plan(exp, ResultStore(args.results), max_particles=args.max_particles)
+    _results_dir(args.results, create=True)
     counts = run_sweep(exp, args.results, jobs=jobs, scheduler=args.scheduler, force=args.force,
-                       retry_failed=args.retry_failed)
+                       retry_failed=args.retry_failed, max_particles=args.max_particles)
+    extra = "".join(f", {counts[k]} {what}" for k, what in
+                    (("corrupt", "corrupt (redone)"), ("elsewhere", "by another sweep"))
+                    if counts.get(k))
     print(f"sweep {exp.name}: {len(exp.runs)} runs - {counts['cached']} cached, "
-          f"{counts['completed']} completed, {counts['failed']} failed -> "
+          f"{counts['completed']} completed, {counts['failed']} failed{extra} -> "
           f"{Path(args.results) / 'index.csv'}")
     if not args.no_report:
         try:
             path = _build_report(exp.name, args.results, _report_out(None))
         except Exception as exc:  # the results are cached; a report problem is reported
-            print(f"report: {type(exc).__name__}: {exc}", file=sys.stderr)
+            print(f"report: {type(exc).__name__}: {exc}".splitlines()[0], file=sys.stderr)
             return 1
         if path is not None:
             print(f"report: {path}")
@@ -82,6 +101,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_analyse(args) -> int:
     exp = load_experiment(args.experiment)
+    _results_dir(args.results, create=False)
     counts = analyse_runs(ResultStore(args.results), exp, force=args.force)
     print(f"analyse {exp.name}: {len(exp.runs)} runs - {counts['recomputed']} recomputed, "
           f"{counts['current']} already current, {counts['failed']} failed, "
@@ -90,13 +110,43 @@ def cmd_analyse(args) -> int:
 
 
 def cmd_check(args) -> int:
-    return run_check(args.experiment, args.results, jobs=args.jobs)
+    return run_check(args.experiment, args.results, jobs=args.jobs,
+                     max_particles=args.max_particles)
 
 
 def cmd_report(args) -> int:
-    path = _build_report(args.experiment, args.results, _report_out(args.out))
+    check_slug("report", args.experiment)
+    results = _results_dir(args.results, create=False)
+    manifest = results / "experiments" / f"{args.experiment}.json"
+    if not manifest.is_file():  # an experiment never swept into RESULTS: not an empty report
+        swept = sorted(p.stem for p in (results / "experiments").glob("*.json")) \
+            if (results / "experiments").is_dir() else []
+        raise OutputError(f"no experiment {args.experiment!r} in {str(results)!r} (swept there: "
+                          f"{', '.join(swept) or 'none'}); run `sphval sweep {args.experiment}` first")
+    out = prepare_dir(_report_out(args.out), "--out")
+    path = _build_report(args.experiment, results, out)
     print(path)
     return 0
+
+
+def _int_in(lo: int, hi: int):
+    """An argparse type: an integer in [lo, hi]."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {value}")
+        return value
+    return parse
+
+
+def add_max_particles(parser) -> None:
+    parser.add_argument("--max-particles", type=_int_in(1, 10**12), default=None, metavar="N",
+                        help="refuse runs above N particles (fluid + wall), estimated from the "
+                             "geometry before anything is allocated (default: "
+                             "$SPHVAL_MAX_PARTICLES or 4000000)")
 
 
 def add_commands(subparsers) -> None:
@@ -113,6 +163,7 @@ def add_commands(subparsers) -> None:
     s.add_argument("--force", action="store_true", help="rerun every run, cached or not")
     s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed")
     s.add_argument("--no-report", action="store_true", help="do not build the report at the end")
+    add_max_particles(s)
     s.set_defaults(func=cmd_sweep)
 
     a = subparsers.add_parser(
@@ -127,6 +178,7 @@ def add_commands(subparsers) -> None:
     c.add_argument("experiment", metavar="NAME", help="experiment with a [check] table, e.g. ci")
     c.add_argument("--results", default=DEFAULT_RESULTS)
     c.add_argument("--jobs", type=_positive_int, default=None)
+    add_max_particles(c)
     c.set_defaults(func=cmd_check)
 
     r = subparsers.add_parser("report", help="build the report of a swept experiment")

@@ -7,12 +7,14 @@
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..solver.config import SimConfig
-from ..solver.geometry import initial_state
+from ..solver.config import ConfigError
+from ..solver.geometry import DEFAULT_MAX_PARTICLES, estimate_particle_count
 from ..solver.simulation import kernel_for
 
 # Measured throughput, particle-steps per second on one core of the reference machine
@@ -45,9 +47,25 @@ def estimate_steps(cfg: SimConfig) -> int:
 
 
 def estimate_particles(cfg: SimConfig) -> tuple[int, int]:
-    init = initial_state(cfg)
-    n = init.position.shape[1]
-    return init.n_fluid, n - init.n_fluid
+    """(fluid, wall) particle counts from the geometry, without allocating the lattice."""
+    return estimate_particle_count(cfg)
+
+
+def particle_limit(value: int | None = None) -> int:
+    """The particle limit: ``value`` (``--max-particles``), else the environment variable
+    ``SPHVAL_MAX_PARTICLES``, else :data:`sphval.solver.geometry.DEFAULT_MAX_PARTICLES`."""
+    if value is not None:
+        return int(value)
+    text = os.environ.get("SPHVAL_MAX_PARTICLES")
+    if text is None or not text.strip():
+        return DEFAULT_MAX_PARTICLES
+    try:
+        limit = int(text.strip())
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        raise ConfigError(f"SPHVAL_MAX_PARTICLES={text!r} is not a positive integer")
+    return limit
 
 
 @dataclass

@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pandas as pd
 
+from sphval.io import rundir
 from sphval.io.runner import run_to_directory
 from sphval.report import build_report
 from sphval.solver.config import PAPER_AS_WRITTEN, resolve
@@ -35,7 +36,7 @@ def _cache(root, tmp_dx=(0.012, 0.03)):
         params = {"dx": dx, **scheme}
         (d / "run.json").write_text(json.dumps({"key": key, "label": f"run {i}", "experiments": ["imp"],
                                                 "status": "completed", "reason": None, "params": params}))
-        (d / "COMPLETE").write_text("completed")
+        rundir.write_marker(d, key, "completed")  # vouches for the files written so far
         keys.append(key)
     return keys
 
@@ -62,7 +63,7 @@ def test_no_probes_no_section(tmp_path):
     compare_run(d)
     (d / "run.json").write_text(json.dumps({"key": "rest", "label": "rest", "experiments": ["x"],
                                             "status": "completed", "reason": None, "params": {}}))
-    (d / "COMPLETE").write_text("completed")
+    rundir.write_marker(d, "rest", "completed")
     html = build_report("x", tmp_path / "results", tmp_path / "reports").read_text()
     assert "Impact pressures and water levels" not in html
 
@@ -83,7 +84,7 @@ def test_spheric_section(tmp_path):
     compare_run(d)
     (d / "run.json").write_text(json.dumps({"key": "sph", "label": "sph", "experiments": ["s"],
                                             "status": "completed", "reason": None, "params": {}}))
-    (d / "COMPLETE").write_text("completed")
+    rundir.write_marker(d, "sph", "completed")
     index = build_report("s", tmp_path / "results", tmp_path / "reports")
     html = index.read_text()
     assert "SPHERIC Test 2" in html and "Water heights" in html
