@@ -7,6 +7,7 @@ A run directory holds::
     config.json       the fully resolved configuration (SimConfig.to_dict())
     meta.json         provenance and cost (versions, machine, steps, status, reason)
     timeseries.csv    diagnostics sampled every sample_interval (columns below)
+    probes.csv        pressure probes and level gauges at probe_rate (only when declared)
     snapshots/        snapshot_NNNN.npz (and .vtu + snapshots.pvd in 3D)
     metrics.json      written by the analysis stage (sphval compare / analyse)
     run.json          in the cache only: key, label, experiments, swept parameters
@@ -32,7 +33,7 @@ import pandas as pd
 from .atomic import write_text_atomic
 
 __all__ = [
-    "CONFIG", "META", "TIMESERIES", "METRICS", "RUN_INFO", "MARKER", "SNAPSHOTS",
+    "CONFIG", "META", "TIMESERIES", "PROBES", "METRICS", "RUN_INFO", "MARKER", "SNAPSHOTS",
     "ERROR", "COMPARE_ERROR", "T_COLUMN", "FRONT_COLUMN", "HEIGHT_COLUMN", "SPEED_COLUMN",
     "FORCE_COLUMN", "PROBE_U_COLUMN", "COMPLETED", "FAILED", "RunDirError",
     "front_column", "front_columns", "load_json", "read_json", "read_config", "read_meta",
@@ -44,6 +45,7 @@ __all__ = [
 CONFIG = "config.json"
 META = "meta.json"
 TIMESERIES = "timeseries.csv"
+PROBES = "probes.csv"  # pressure probes and level gauges at probe_rate (when declared)
 METRICS = "metrics.json"
 RUN_INFO = "run.json"
 MARKER = "COMPLETE"

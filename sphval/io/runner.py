@@ -20,6 +20,7 @@ import pandas as pd
 import scipy
 
 from .. import __version__
+from . import rundir
 from .atomic import replace_dir, write_atomic, write_text_atomic
 from ..solver.config import SimConfig
 from ..solver.execution import Execution
@@ -199,6 +200,10 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
                               execution=execution)
         if vtk_times:
             write_pvd(snaps, vtk_times)
+        if result.probes is not None and result.probes.active:  # probes.csv: docs/run-format.md
+            probe_frame = pd.DataFrame(result.probes.table(), columns=result.probes.columns)
+            write_atomic(tmp / rundir.PROBES,
+                         lambda t: probe_frame.to_csv(t, index=False, float_format="%.9g"))
         frame = pd.DataFrame(result.rows)
         write_atomic(tmp / "timeseries.csv",
                      lambda t: frame.to_csv(t, index=False, float_format="%.9g"))

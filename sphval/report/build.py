@@ -22,6 +22,7 @@ from .analysis import (
 )
 from .data import Run, fmt_value, params_label, scan_runs, sort_key, sweep_axes
 from .html import Table, details, esc, figure_html, json_block, num, page
+from .pressure import pressure_section
 
 __all__ = ["build_report"]
 
@@ -602,6 +603,9 @@ def _build_into(report_dir: Path, name: str, results_dir: Path, t0: float) -> Pa
         if runs3d:
             sections.append(("impact3d", "3D: column impact",
                              _impact3d_section(fw, runs3d, caxes, cites)))
+        psec = pressure_section(fw, completed + failed, cites)  # None without probes.csv
+        if psec is not None:
+            sections.append(("pressure", "Impact pressures and water levels", psec))
         sections += [
             ("diagnostics", "Diagnostics", _diagnostics_section(fw, completed, caxes)),
         ]

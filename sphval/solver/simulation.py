@@ -34,6 +34,7 @@ from .diagnostics import sample
 from .execution import Execution
 from .geometry import initial_state, tank_geometry
 from .kernels import make_kernel
+from .probes import ProbeSampler
 from .walls import outside_count, reflect_obstacles, reflect_tank
 
 
@@ -66,6 +67,7 @@ class SimulationResult:
     snapshots_written: list = field(default_factory=list)
     execution: dict = field(default_factory=dict)  # backend, threads, jit_s (not physics)
     cpu_time_s: float = float("nan")  # process CPU time of the time loop (all threads)
+    probes: ProbeSampler | None = None  # the rows of probes.csv
 
     @property
     def particle_steps_per_s(self) -> float:
@@ -149,6 +151,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     backend = make_backend(cfg, kernel, mass, nf, execution)
     pairs = backend.build_pairs(state.position)
     rates = backend.compute_rates(pairs, state.position, state.velocity, state.density)
+    probes = ProbeSampler(cfg, geom, kernel, mass)
 
     rows = []
     reflections = 0
@@ -183,6 +186,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         if state.t + dt > cfg.t_end:
             dt, dt_limit = cfg.t_end - state.t, "output"
         counts[dt_limit] = counts.get(dt_limit, 0) + 1
+        probes.observe(state.t, dt, state.position, state.density, rates.pressure, init.kind)
         half = 0.5 * dt
         pos, vel, rho = state.position, state.velocity, state.density
         for d in range(cfg.dim):  # kick (fluid only: walls are fixed)
@@ -214,6 +218,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
             progress.update(state.t, state.step)
     if status == "completed" and rows[-1]["step"] != state.step:
         record()
+    probes.finish(state.t, state.position, state.density, rates.pressure, init.kind)
     if progress is not None:
         progress.update(state.t, state.step, force=True)
         progress.close()
@@ -223,7 +228,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                             pairs.n_builds, counts, state, mass, init.kind,
                             execution={**execution.to_dict(), "threads": backend.threads,
                                        "jit_s": backend.jit_s},
-                            cpu_time_s=cpu)
+                            cpu_time_s=cpu, probes=probes)
 
 
 def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:
