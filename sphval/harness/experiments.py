@@ -26,8 +26,14 @@ from __future__ import annotations
 import itertools
 import sys
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
+
+try:
+    from importlib.resources.abc import Traversable
+except ImportError:  # Python 3.10
+    from importlib.abc import Traversable
 
 from ..solver.config import FIELDS, ConfigError, SimConfig, resolve
 
@@ -36,7 +42,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
+#: The shipped experiments: package data ``sphval/experiments/*.toml`` (see pyproject.toml),
+#: read through importlib.resources so that an installed wheel finds them from any folder.
+EXPERIMENTS_DIR: Traversable = resources.files("sphval").joinpath("experiments")
 
 TOP_LEVEL_KEYS = ("name", "description", "base", "groups", "product", "zip", "check")
 GROUP_KEYS = ("label", "description", "base", "product", "zip")
@@ -60,7 +68,7 @@ class RunSpec:
 class Experiment:
     name: str
     description: str
-    path: Path | None
+    path: Traversable | None  # the TOML file (a Path on disk), None for an inline experiment
     runs: tuple  # of RunSpec, in file order, duplicates removed
     check: dict = field(default_factory=dict)
 
@@ -240,20 +248,23 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
 
 
 def available_experiments() -> list[str]:
+    """Names of the shipped experiments (``sphval/experiments/NAME.toml``)."""
     if not EXPERIMENTS_DIR.is_dir():
         return []
-    return sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml"))
+    return sorted(p.name[:-len(".toml")] for p in EXPERIMENTS_DIR.iterdir()
+                  if p.name.endswith(".toml") and p.is_file())
 
 
-def find_experiment(name_or_path) -> Path:
-    """``experiments/NAME.toml`` in the repository, or a path to a TOML file."""
+def find_experiment(name_or_path) -> Traversable:
+    """A shipped experiment ``NAME`` (``sphval/experiments/NAME.toml``), or a path to a TOML
+    file."""
     text = str(name_or_path)
     p = Path(text)
     if p.suffix == ".toml" or "/" in text or p.is_file():
         if not p.is_file():
             raise ConfigError(f"experiment file not found: {p}")
         return p
-    candidate = EXPERIMENTS_DIR / f"{text}.toml"
+    candidate = EXPERIMENTS_DIR.joinpath(f"{text}.toml")
     if not candidate.is_file():
         names = ", ".join(available_experiments()) or "none"
         raise ConfigError(f"unknown experiment {text!r}; available: {names} (or give a .toml path)")
@@ -264,10 +275,10 @@ def load_experiment(name_or_path) -> Experiment:
     """Load, validate and expand an experiment; raises ConfigError for any bad input."""
     path = find_experiment(name_or_path)
     try:
-        with open(path, "rb") as fh:
+        with path.open("rb") as fh:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML ({exc})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    return parse_experiment(data, path.stem, path)
+    return parse_experiment(data, Path(path.name).stem, path)

@@ -1,11 +1,12 @@
-"""Loader for the experimental reference data shipped in the project's ``data/`` folder.
+"""Loader for the experimental reference data shipped inside the package (``sphval/data/``).
 
 Each CSV starts with ``#`` comment lines (provenance, definitions, caveats) followed by a
 header row and numeric rows.  :func:`load_reference` returns a :class:`ReferenceSeries`
 holding the two axes used for comparison plus every header comment line verbatim.
 
-The data folder is ``<repo>/data`` (``Path(__file__).resolve().parents[2] / "data"``)
-unless the environment variable ``SPHVAL_DATA`` names another folder.
+The data folder is the package resource ``sphval/data`` (read through
+:mod:`importlib.resources`, so it is found in an installed wheel as in a checkout) unless
+the environment variable ``SPHVAL_DATA`` names another folder.
 
 Conventions are checked explicitly: :func:`check_conventions` raises
 :class:`ReferenceMismatchError` when a run's aspect ratio n^2 = H0/a differs from the
@@ -17,10 +18,16 @@ from __future__ import annotations
 import io
 import os
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+try:
+    from importlib.resources.abc import Traversable
+except ImportError:  # Python 3.10
+    from importlib.abc import Traversable
 
 __all__ = [
     "DATA_ENV_VAR",
@@ -40,6 +47,8 @@ __all__ = [
 ]
 
 DATA_ENV_VAR = "SPHVAL_DATA"
+#: The package and folder holding the reference data (package data, see pyproject.toml).
+DATA_PACKAGE, DATA_FOLDER = "sphval", "data"
 
 #: Martin & Moyce (1952) column width a = 2.25 in, in metres.
 MARTIN_MOYCE_A_M = 2.25 * 0.0254
@@ -83,7 +92,7 @@ class ReferenceSeries:
     a_m: float | None
     source: str
     header: list[str] = field(default_factory=list)
-    path: Path | None = None
+    path: Traversable | None = None  # a Path for a package on disk
     description: str = ""
 
     def __len__(self) -> int:
@@ -138,12 +147,13 @@ FRONT_REFERENCES: tuple[str, ...] = (
 HEIGHT_REFERENCE = "martin-moyce-table6-height"
 
 
-def data_dir() -> Path:
-    """The reference data folder: ``$SPHVAL_DATA`` if set, else ``<repo>/data``."""
+def data_dir() -> Traversable:
+    """The reference data folder: ``$SPHVAL_DATA`` if set, else the package's ``sphval/data``
+    (a :class:`pathlib.Path` for an installed or editable package)."""
     override = os.environ.get(DATA_ENV_VAR)
     if override:
         return Path(override).expanduser().resolve()
-    return Path(__file__).resolve().parents[2] / "data"
+    return resources.files(DATA_PACKAGE).joinpath(DATA_FOLDER)
 
 
 def list_references() -> list[str]:
@@ -161,11 +171,11 @@ def _spec(name: str) -> ReferenceSpec:
         ) from None
 
 
-def _split_csv(path: Path) -> tuple[list[str], str]:
+def _split_csv(path: Traversable) -> tuple[list[str], str]:
     """Split a data file into its '#' comment lines (verbatim) and the CSV body."""
     header: list[str] = []
     body: list[str] = []
-    with open(path, encoding="utf-8") as fh:
+    with path.open(encoding="utf-8") as fh:
         for line in fh:
             if line.startswith("#"):
                 header.append(line.rstrip("\r\n"))
@@ -194,7 +204,7 @@ def _source_from_header(header: list[str]) -> str:
 def load_reference(name: str) -> ReferenceSeries:
     """Load the registered series ``name`` (see :func:`list_references`)."""
     spec = _spec(name)
-    path = data_dir() / spec.filename
+    path = data_dir().joinpath(*spec.filename.split("/"))
     if not path.is_file():
         raise FileNotFoundError(f"reference data file for {name!r} not found: {path}")
     header, body = _split_csv(path)
