@@ -137,6 +137,20 @@ def evaluate(experiment: Experiment, results="results") -> tuple[bool, str]:
     return not failures, "\n".join(lines)
 
 
+def report_verdict(experiment: Experiment, results="results") -> dict | None:
+    """The experiment's ``[check]`` gate evaluated on the cached runs, for the report's
+    summary: ``{"passed", "failures", "text", "thresholds"}``; None when the experiment has no
+    ``[check]`` table. Reads the cache only (never runs anything)."""
+    if not experiment.check:
+        return None
+    passed, text = evaluate(experiment, results)
+    lines = text.splitlines()
+    failures = ([ln[4:] for ln in lines[lines.index("FAIL") + 1:] if ln.startswith("  - ")]
+                if "FAIL" in lines else [])
+    return {"passed": passed, "failures": failures, "text": text,
+            "thresholds": {**DEFAULT_CHECK, **experiment.check}}
+
+
 def run_check(name: str, results="results", jobs: int | None = None,
               progress: bool | None = None) -> int:
     from .experiments import load_experiment

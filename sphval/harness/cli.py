@@ -62,8 +62,11 @@ def cmd_sweep(args) -> int:
           f"{counts['completed']} completed, {counts['failed']} failed -> "
           f"{Path(args.results) / 'index.csv'}")
     if not args.no_report:
+        from .check import report_verdict
+
         try:
-            path = build_report_if_available(exp.name, args.results, _report_out(None))
+            path = build_report_if_available(exp.name, args.results, _report_out(None),
+                                             verdict=report_verdict(exp, args.results))
         except Exception as exc:  # the results are cached; a report problem is reported
             print(f"report: {type(exc).__name__}: {exc}", file=sys.stderr)
             return 1
@@ -86,9 +89,24 @@ def cmd_report(args) -> int:
         print(f"sphval: error: the report module (sphval.report) is not available: {msg}",
               file=sys.stderr)
         return 2
-    path = build_report(args.experiment, args.results, _report_out(args.out))
+    path = build_report(args.experiment, args.results, _report_out(args.out),
+                        verdict=_verdict_of(args.experiment, args.results))
     print(path)
     return 0
+
+
+def _verdict_of(name: str, results):
+    """The [check] gate of a shipped experiment for the report; None for an experiment
+    without a [check] table or one that is only in the cache (no file of that name)."""
+    from ..solver.config import ConfigError
+    from .check import report_verdict
+    from .experiments import load_experiment
+
+    try:
+        exp = load_experiment(name)
+    except ConfigError:
+        return None
+    return report_verdict(exp, results)
 
 
 def add_commands(subparsers) -> None:

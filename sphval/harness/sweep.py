@@ -403,10 +403,11 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
     return counts
 
 
-def build_report_if_available(experiment_name: str, results, out_dir=None):
-    """Call sphval.report.build_report when the report module is installed."""
+def build_report_if_available(experiment_name: str, results, out_dir=None, verdict=None):
+    """Call sphval.report.build_report when the report module is installed (``verdict``:
+    the experiment's [check] gate, :func:`sphval.harness.check.report_verdict`)."""
     try:
         from ..report import build_report
     except ImportError:
         return None
-    return build_report(experiment_name, results, out_dir)
+    return build_report(experiment_name, results, out_dir, verdict=verdict)

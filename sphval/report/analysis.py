@@ -23,6 +23,10 @@ __all__ = [
 ]
 
 T_SELF_MAX = 3.0  # self-convergence differences are taken on T <= 3
+#: The hydrostatic test's limit: the largest speed late in the run below this fraction of
+#: sqrt(g H) passes (see :func:`at_rest_speed_ratio`).
+AT_REST_SPEED_FRACTION = 0.02
+AT_REST_LABEL = f"at rest: max speed / {100 * AT_REST_SPEED_FRACTION:g} % √(gH)"
 
 
 def _family_key(run: Run) -> str:
@@ -207,8 +211,9 @@ def _last(arr):
 
 
 def at_rest_speed_ratio(run: Run) -> float | None:
-    """A tank of water at rest: the largest speed in the second half of the run over 2 % of
-    sqrt(g H), the hydrostatic test's limit (< 1 passes). None for other cases."""
+    """A tank of water at rest: the largest speed in the second half of the run over
+    :data:`AT_REST_SPEED_FRACTION` of sqrt(g H), the hydrostatic test's limit (< 1
+    passes). None for other cases."""
     if not run.case.startswith("hydrostatic"):
         return None
     t, u = run.t(), run.column("max_speed_m_per_s")
@@ -217,7 +222,7 @@ def at_rest_speed_ratio(run: Run) -> float | None:
     late = u[t >= 0.5 * t[-1]]
     if not late.size or not np.isfinite(late).any():
         return None
-    return float(np.nanmax(late)) / (0.02 * np.sqrt(run.g * run.H0))
+    return float(np.nanmax(late)) / (AT_REST_SPEED_FRACTION * np.sqrt(run.g * run.H0))
 
 
 def diagnostics_summary(run: Run) -> dict:

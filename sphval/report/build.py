@@ -2,30 +2,36 @@
 
 from __future__ import annotations
 
+import math
 import shutil
 import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..solver.config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
-from ..validation.reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
 from ..io.runner import environment
+from ..solver.config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, resolve, scheme_of
+from ..validation.impact import ONSET_FRACTION, SMOOTHING_S
+from ..validation.reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
 from . import figures as F
 from .analysis import (
+    AT_REST_LABEL,
+    T_SELF_MAX,
     convergence_families,
     diagnostics_summary,
+    fitted_order,
     force_record,
     gci,
     self_convergence,
     velocity_record,
 )
-from .data import Run, fmt_value, params_label, scan_runs, sort_key, sweep_axes
+from .data import Run, fmt_value, params_label, scan_runs, short_labels, sort_key, sweep_axes
 from .html import Table, details, esc, figure_html, json_block, num, page
 
 __all__ = ["build_report"]
 
 BUILD_PREFIX = "Report built "
 SNAPSHOT_CASES = ("dry-bed-1", "dry-bed-2", "wet-bed")
+YEH_PETROFF_CASE = "yeh-petroff-3d"  # the case whose probe the velocity record is from
 
 
 def _colour_panel(axes: list[str]) -> tuple[list[str], list[str]]:
@@ -53,6 +59,154 @@ def _slug(text: str) -> str:
 
 def _fig_block(fig) -> str:
     return figure_html(fig) if fig is not None else ""
+
+
+# ----------------------------------------------------------------------------- summary
+def _run_link(r: Run, text: str | None = None) -> str:
+    """``text`` (default: the run's short label) linked to the run's configuration in the
+    provenance; the label and key on hover."""
+    return (f'<a href="#run-{esc(r.key)}" title="{esc(r.label)} (key {esc(r.key)})">'
+            f"{esc(r.label if text is None else text)}</a>")
+
+
+def _cell(value, metric: str, r: Run, spec: str = ".3g", reason: str | None = None) -> str:
+    """A number of the summary, tagged with where it comes from (the browser test reads the
+    tags back and compares with metrics.json)."""
+    return (f'<span data-key="{esc(r.key)}" data-metric="{esc(metric)}">'
+            f"{num(value, spec, reason=reason)}</span>")
+
+
+def _summary_groups(completed: list[Run]) -> list[tuple[str, str, list[Run]]]:
+    """(case, scheme, runs) per case and scheme: the default and the paper's scheme, and the
+    other (custom) schemes of a case only when it has neither."""
+    groups: dict[tuple[str, str], list[Run]] = {}
+    for r in completed:
+        groups.setdefault((r.case, scheme_of(r.config)), []).append(r)
+    named = {c for (c, sch) in groups if sch in ("default", "paper as written")}
+    order = {"default": 0, "paper as written": 1}
+    keep = [(c, sch, rs) for (c, sch), rs in groups.items()
+            if sch in order or c not in named]
+    return sorted(keep, key=lambda g: (g[0], order.get(g[1], 2), g[1]))
+
+
+def _representative(rs: list[Run]) -> Run:
+    """The finest run of a group; among equals the baseline (the shortest label)."""
+    return min(rs, key=lambda r: (r.dx if r.dx is not None else math.inf, len(r.label), r.key))
+
+
+def _observed_order(rep: Run, fams) -> tuple[float | None, str | None, int]:
+    """(observed order of self-convergence, reason when None, number of resolutions) of the
+    convergence family holding ``rep``."""
+    fam = next((f for f in fams if any(r.key == rep.key for r in f.runs)), None)
+    if fam is None:
+        return None, "one resolution: no convergence study", 1
+    n = len(fam.runs)
+    if n < 3:
+        return None, f"{n} resolutions give one difference: no order", n
+    sc = self_convergence(fam)
+    p = fitted_order([e["dx"] for e in sc], [e["diff"] for e in sc])
+    return p, (None if p is not None else "differences not positive"), n
+
+
+def _summary_section(fw, completed, failed, verdict, name, cites: set) -> str:
+    """One screen: does it pass, and how well does it agree, per case and scheme."""
+    out = []
+    counts = f"{len(completed)} completed" + (f", <span class='failed'>{len(failed)} failed"
+                                              "</span>" if failed else ", none failed")
+    if verdict is not None:
+        th = verdict.get("thresholds") or {}
+        ok = verdict["passed"]
+        gate = (f"<b class='{'ok' if ok else 'failed'}'>{'PASS' if ok else 'FAIL'}</b>: "
+                f"<code>sphval check {esc(name)}</code> on these runs (finest run's shifted "
+                f"RMS ΔZ below {num(th.get('max_front_rms_Z_shifted'), 'g')}, "
+                + ("self-convergence differences decreasing, " if th.get("require_decreasing")
+                   else "")
+                + f"at most {num(th.get('max_escaped'))} escaped particles).")
+        if not ok and verdict.get("failures"):
+            gate += " Failed: " + "; ".join(esc(f) for f in verdict["failures"]) + "."
+        out.append(f'<p class="verdict">{gate} Runs: {counts}.</p>'
+                   + details("the gate's output", f"<pre>{esc(verdict['text'])}</pre>"))
+    else:
+        out.append(f'<p class="verdict">No pass/fail gate: experiment <b>{esc(name)}</b> has '
+                   "no <code>[check]</code> table (the CI gate is <code>sphval check ci</code>)."
+                   f" Runs: {counts}.</p>")
+    fams = convergence_families(completed)
+    cols = [("case", None), ("scheme (its finest run)", None), ("dx [m]", None),
+            ("RMS ΔZ", "front_rms_Z"), ("RMS ΔZ shifted", "front_rms_Z_shifted"),
+            ("shift T", "best_shift_T"), ("RMS ΔZ vs shallow water", "analytical"),
+            ("observed order", "order"), ("at rest (&lt; 1 passes)", "at_rest"),
+            ("force peak sim / exp", "peak_ratio"), ("probe RMS Δu [m/s]", "probe_rms")]
+    rows, reps = [], []
+    for case, scheme, rs in _summary_groups(completed):
+        rep = _representative(rs)
+        reps.append(rep)
+        summ = (rep.metrics or {}).get("summary") or {}
+        d = diagnostics_summary(rep)
+        an = (rep.metrics or {}).get("analytical") or {}
+        an_e = (an.get("by_estimator") or {}).get(rep.default_estimator) or {}
+        p, why, n_res = _observed_order(rep, fams)
+        imp = rep.impact or {}
+        force, vel = imp.get("force") or {}, imp.get("velocity") or {}
+        ratio = d["at_rest_speed_ratio"]
+        rest = None if ratio is None else (
+            _cell(ratio, "at_rest_speed_ratio", rep)
+            + (" <span class='ok'>pass</span>" if ratio < 1 else " <b class='failed'>FAIL</b>"))
+
+        def metric(value, name, spec=".3g"):
+            return None if value is None else _cell(value, name, rep, spec)
+
+        cells = {
+            "front_rms_Z": metric(summ.get("front_rms_Z"), "front_rms_Z"),
+            "front_rms_Z_shifted": metric(summ.get("front_rms_Z_shifted"), "front_rms_Z_shifted"),
+            "best_shift_T": metric(summ.get("best_shift_T"), "best_shift_T"),
+            "analytical": metric(an_e.get("Z_rms"), "analytical_Z_rms"),
+            "order": (metric(p, "observed_order", ".2f") if p is not None else
+                      None if n_res == 1 else num(None, reason=why)),
+            "at_rest": rest,
+            "peak_ratio": metric(force.get("peak_ratio"), "peak_ratio"),
+            "probe_rms": metric(vel.get("rms_m_per_s"), "probe_rms_m_per_s"),
+        }
+        more = f" <span class='note'>+{len(rs) - 1}</span>" if len(rs) > 1 else ""
+        rows.append(([esc(case), _run_link(rep, scheme) + more, num(rep.dx, ".4g")], cells))
+    shown = [(h, k) for h, k in cols[3:] if any(c[k] is not None for _, c in rows)]
+    t = Table([h for h, _ in cols[:3]] + [h for h, _ in shown], left=(0, 1))
+    for first, cells in rows:
+        t.row(first + [cells[k] if cells[k] is not None else "–" for _, k in shown],
+              cls="summary-row")
+    legend = ("<p class='note'>Per case and scheme, its finest run (the baseline among "
+              "equals; hover for its label, click for its configuration; +N: the other runs, "
+              "in the sections below). RMS ΔZ: surge front Z = x/a against Martin &amp; Moyce "
+              "(1952) Table 2 on T, unshifted, then after the best single time shift in T "
+              "(the experiment's gate opening is not simulated); vs shallow water: against "
+              "Ritter's (dry) or Stoker's (wet bed) front. Observed order: log-log slope of "
+              f"the RMS difference of Z(T) on T ≤ {T_SELF_MAX:g} between successive "
+              "resolutions (needs three). At rest: "
+              f"{esc(AT_REST_LABEL.removeprefix('at rest: '))}. Every number is the run's "
+              "metrics.json or timeseries.csv; ‘–’ where it does not apply (hover for "
+              "why).</p>")
+    table_html = t.html() if rows else "<p>No completed run.</p>"
+    mm = [r for r in reps if r.matches_martin_moyce() and r.front_xz() is not None]
+    fig = None
+    if mm:
+        fig = F.front_panels(
+            fw, "summary_front", mm, [], [], "experiment",
+            "The runs of the table with n² = 2 against Martin & Moyce (1952) Table 2 (filled "
+            "circles), their Fig. 3 series (open squares) and Ritter's front (dashed).",
+            title="surge front Z(T): each scheme's finest run", size=(5.6, 3.9))
+    else:
+        other = [r for r in reps if r.front_xz() is not None
+                 and (r.metrics or {}).get("analytical")]
+        if other:
+            fig = F.front_panels(
+                fw, "summary_front", other, [], [], "analytical",
+                "The runs of the table against the shallow-water front (dashed).",
+                title="surge front Z(T): each scheme's finest run", size=(5.6, 3.9))
+    if fig is not None:
+        cites.update(fig.citations)
+    body = (f'<div class="summary"><div class="summary-table">{table_html}{legend}</div>'
+            + (f'<div class="summary-figure">{_fig_block(fig)}</div>' if fig else "")
+            + "</div>")
+    return "\n".join(out) + body
 
 
 # ----------------------------------------------------------------------------- sections
@@ -86,10 +240,11 @@ def _scheme_section(completed: list[Run], axes) -> str:
                 esc(SCHEME_REASONS[name])])
     intro = ("<p>The paper's scheme as written stays available and is named <i>paper as "
              "written</i> below; the default departs from it in these settings, recorded in "
-             "every run's config.json. Everything else (Cs = 0.12, the Yoshizawa k, μ, c, three "
+             "every run's config.json. Everything else (Cs = "
+             f"{fmt_value(FIELDS['cs'].default)}, the Yoshizawa k, μ, c, three "
              "dummy wall layers, the leapfrog) is the paper's.</p>")
     t = Table(["run", "key", "case", "dx [m]", "scheme", "RMS ΔZ", "shift T", "RMS ΔZ shifted",
-               "RMS ΔH", "max |ρ/ρ₀−1|", "p-noise max", "at rest: max speed / 2 % √(gH)"],
+               "RMS ΔH", "max |ρ/ρ₀−1|", "p-noise max", esc(AT_REST_LABEL)],
               left=(0, 1, 2, 4))
     scheme = {r.key: scheme_of(r.config) for r in completed}
     for r in sorted(completed, key=lambda r: (r.case, r.dx or 0.0, scheme[r.key],
@@ -257,12 +412,16 @@ def _convergence_section(fw, completed) -> str:
     for k, fam in enumerate(fams):
         r0 = fam.runs[0]
         fixed = {a: v for a, v in r0.params.items() if a != "dx"}
-        title = f"{r0.case}" + (f", {params_label(fixed)}" if fixed else "")
+        # the heading names the family by what sets it apart (its runs' short labels less
+        # dx); every fixed setting goes in the figure's caption
+        tag = " ".join(w for w in r0.label.split()[1:] if not w.startswith("dx="))
+        title = f"{r0.case}" + (f" {tag}" if tag else "") + f", {scheme_of(r0.config)} scheme"
         sc = self_convergence(fam)
-        fig, orders = F.convergence_figure(fw, f"convergence_{k:02d}_{_slug(title)}", fam, sc,
-                                           title)
+        fig, orders = F.convergence_figure(
+            fw, f"convergence_{k:02d}_{_slug(r0.case + ' ' + tag)}", fam, sc,
+            f"{title}: errors against dx", params_label(fixed))
         t = Table(["dx [m]", "run", "key", "RMS ΔZ", "RMS ΔZ shifted", "RMS ΔT",
-                   "‖Z − Z_coarser‖₂ (T ≤ 3)"], left=(1, 2))
+                   f"‖Z − Z_coarser‖₂ (T ≤ {T_SELF_MAX:g})"], left=(1, 2))
         diffs = {e["dx"]: e for e in sc}
         for r in fam.runs:
             s = (r.metrics or {}).get("summary") or {}
@@ -426,15 +585,23 @@ def _impact_tables(forces, velocities, axes) -> str:
 def _impact3d_section(fw, runs3d: list[Run], axes, cites: set) -> str:
     """3D runs: side and top views of the snapshots, force on the column and probe
     velocity against Yeh & Petroff, and their metrics."""
+    forces = [rec for rec in (force_record(r) for r in runs3d) if rec is not None]
+    velocities = [rec for rec in (velocity_record(r) for r in runs3d) if rec is not None]
+    onset_exp = next((rec.metrics.get("onset_exp_s") for rec in forces
+                      if rec.compared and rec.metrics), None)
+    rises = ("" if onset_exp is None else
+             f" (its data file: the force onset is at t = {num(onset_exp)} s)")
+    probe_x = resolve(YEH_PETROFF_CASE).probe_x
     out = ["<p>3D runs (config <code>dim = 3</code>). Side and top views of the particle "
            "snapshots in the layout of the paper's Figs. 8 and 9, then the bore's impact on "
            "the column. <b>Alignment.</b> The simulation releases the water instantly at "
            "t = 0, but neither experimental record starts at the release: the Yeh &amp; "
-           "Petroff force record's t = 0 is only approximately the release (its data file: "
-           "the force rises about 0.35 s later), and their velocity record's t = 0 is the "
-           "bore's arrival at the probe (x = 0.814 m). Each record is therefore aligned by its own event: the <b>force</b> of "
-           "simulation and experiment are each shifted so that their force onset (first time "
-           "the 0.02 s moving average reaches 25 % of its peak) is at t = 0; the simulated "
+           f"Petroff force record's t = 0 is only approximately the release{rises}, and "
+           "their velocity record's t = 0 is the bore's arrival at the probe "
+           f"(x = {num(probe_x, 'g')} m). Each record is therefore aligned by its own event: "
+           "the <b>force</b> of simulation and experiment are each shifted so that their "
+           f"force onset (first time the {SMOOTHING_S:g} s moving average reaches "
+           f"{100 * ONSET_FRACTION:g} % of its peak) is at t = 0; the simulated "
            "<b>probe velocity</b> is shifted so that its bore arrival (first wet sample) is "
            "at t = 0, the experiment's own origin. Only runs in the Yeh &amp; Petroff layout "
            "are compared; other 3D runs (e.g. <code>column-3d</code>, the paper's layout) "
@@ -449,8 +616,6 @@ def _impact3d_section(fw, runs3d: list[Run], axes, cites: set) -> str:
             title = r.case if r.label == r.case else f"{r.case}: {r.label}"
             out.append(f"<h3>{esc(title)} (<span class='mono'>{esc(r.key)}</span>)</h3>"
                        + _fig_block(fig))
-    forces = [rec for rec in (force_record(r) for r in runs3d) if rec is not None]
-    velocities = [rec for rec in (velocity_record(r) for r in runs3d) if rec is not None]
     figs = [F.impact_comparison_figure(fw, "impact3d_yeh_petroff", forces, velocities),
             F.force_history_figure(fw, "impact3d_force_history", forces)]
     figs = [f for f in figs if f is not None]
@@ -461,9 +626,9 @@ def _impact3d_section(fw, runs3d: list[Run], axes, cites: set) -> str:
         out.append(_fig_block(fig))
     tables = _impact_tables(forces, velocities, axes)
     if tables:
-        out.append("<p>Impact metrics from each run's metrics.json (sphval.validation.impact), peaks "
-                   "and levels of the 0.02 s moving average; ‘–’ where not available "
-                   "(hover for the reason).</p>" + tables)
+        out.append("<p>Impact metrics from each run's metrics.json (sphval.validation.impact), "
+                   f"peaks and levels of the {SMOOTHING_S:g} s moving average; ‘–’ where not "
+                   "available (hover for the reason).</p>" + tables)
     else:
         out.append("<p>No 3D run has a force or probe-velocity record.</p>")
     return "\n".join(out)
@@ -530,7 +695,8 @@ def _provenance_section(runs: list[Run], axes, cites: set, name: str, results_di
                 + esc(params_label(r.params) or "none") + "; status " + esc(r.status)
                 + (f"; reason {esc(r.reason)}" if r.reason else "") + "</p>"
                 + json_block(r.config))
-        cfgs.append(details(f"{r.label} — {r.key} (config.json)", body))
+        cfgs.append(details(f"{r.full_label or r.label} — {r.key} (config.json)", body,
+                            ident=f"run-{r.key}"))
     cl = "".join(f"<li><b>{esc(n)}</b> ({esc(load_reference(n).description)}): "
                  f"{esc(citation(n))}</li>" for n in sorted(cites))
     return (f"<p>Experiment <b>{esc(name)}</b>, cache <code>{esc(results_dir)}</code>. "
@@ -545,11 +711,15 @@ def _provenance_section(runs: list[Run], axes, cites: set, name: str, results_di
 
 
 # ----------------------------------------------------------------------------- entry
-def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
+def build_report(name: str, results_dir="results", out_dir="reports",
+                 verdict: dict | None = None) -> Path:
     """Build ``OUT/NAME/index.html`` for experiment ``name`` from the cache in ``results_dir``.
 
     Never runs a simulation: it reads ``RESULTS/runs/*/`` (run.json, COMPLETE, config.json,
-    meta.json, metrics.json, timeseries.csv, snapshots).  Returns the path of index.html.
+    meta.json, metrics.json, timeseries.csv, snapshots).  ``verdict`` is the experiment's
+    ``[check]`` gate evaluated by the harness (``sphval.harness.check.report_verdict``:
+    passed, failures, text, thresholds), shown first; None for an experiment without one.
+    Returns the path of index.html.
     """
     t0 = time.perf_counter()
     results_dir = Path(results_dir)
@@ -559,6 +729,9 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
         shutil.rmtree(report_dir / "figures")
     fw = F.FigureWriter(report_dir)
     completed, failed, unfinished = scan_runs(results_dir, name)
+    labels = short_labels(completed + failed)
+    for r in completed + failed:  # short labels everywhere; the full one in the provenance
+        r.full_label, r.label = r.label, labels[r.key]
     axes = sweep_axes(completed + failed)
     caxes = sweep_axes(completed)  # the axes among the plotted runs
     completed.sort(key=lambda r: sort_key(r, axes))
@@ -575,7 +748,9 @@ def build_report(name: str, results_dir="results", out_dir="reports") -> Path:
             if ref in (F.FORCE_REFERENCE, F.VELOCITY_REFERENCE):
                 cites.add(ref)
 
-    sections = [("runs", "Runs", _runs_section(completed, failed, unfinished, axes, results_dir))]
+    sections = [("summary", "Summary: does it agree, does it pass",
+                 _summary_section(fw, completed, failed, verdict, name, cites)),
+                ("runs", "Runs", _runs_section(completed, failed, unfinished, axes, results_dir))]
     if completed:
         sections += [
             ("scheme", "Scheme: the paper as written and the default",

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..solver.config import FIELDS, PAPER_AS_WRITTEN, scheme_of
 from ..validation.nondim import (
     G_DEFAULT,
     aspect_ratio_n2,
@@ -27,7 +28,8 @@ from ..validation.nondim import (
 )
 from ..validation.reference import PRIMARY_FRONT_REFERENCE, ReferenceMismatchError, check_conventions, load_reference
 
-__all__ = ["Run", "scan_runs", "sweep_axes", "sort_key", "fmt_value", "params_label"]
+__all__ = ["Run", "scan_runs", "sweep_axes", "sort_key", "fmt_value", "params_label",
+           "short_labels"]
 
 
 def _read_json(path: Path) -> dict | None:
@@ -71,7 +73,7 @@ class Run:
     """One cached run (completed or failed)."""
 
     key: str
-    label: str
+    label: str  # short: the case and the values that set it apart (see short_labels)
     status: str
     reason: str | None
     params: dict
@@ -80,6 +82,7 @@ class Run:
     config: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
     metrics: dict | None = None
+    full_label: str = ""  # run.json's label: every swept value (kept for the provenance)
     _ts: pd.DataFrame | None = None
     _ts_error: str | None = None
 
@@ -276,6 +279,59 @@ def sweep_axes(runs: list[Run]) -> list[str]:
             axes.append(k)
     axes.sort(key=lambda k: (k != "case", k == "dx", k))
     return axes
+
+
+def _modal(values: list, default: Any = None) -> Any:
+    """The most common of ``values``; a tie goes to ``default`` if it is among the tied,
+    else to the first in sort order (deterministic)."""
+    counts: dict[str, int] = {}
+    first: dict[str, Any] = {}
+    for v in values:
+        k = json.dumps(v, sort_keys=True, default=str)
+        counts[k] = counts.get(k, 0) + 1
+        first.setdefault(k, v)
+    top = max(counts.values())
+    tied = [first[k] for k, n in counts.items() if n == top]
+    if any(v == default for v in tied):
+        return default
+    return min(tied, key=_sortable)
+
+
+def short_labels(runs: list[Run]) -> dict[str, str]:
+    """Run key -> a short label: the case, then only the swept values in which the run
+    differs from the most common value among the runs of its case (a tie goes to the
+    configuration default): ``dry-bed-1 dx=0.01``, ``dry-bed-1 cs=0``; the case alone for
+    that case's baseline run. A run whose scheme settings all take the paper's values says
+    ``paper as written`` instead of listing them. Values that vary only between cases (e.g.
+    each case's ``t_end``) never appear. Runs that would share a label get every value that
+    varies within their case instead."""
+    by_case: dict[str, list[Run]] = {}
+    for r in runs:
+        by_case.setdefault(r.case, []).append(r)
+    out: dict[str, str] = {}
+    for case, rs in by_case.items():
+        axes = [a for a in sweep_axes(rs) if a != "case"]
+        base = {a: _modal([r.param(a) for r in rs], FIELDS[a].default if a in FIELDS else None)
+                for a in axes}
+        labels = {}
+        for r in rs:
+            diff = [a for a in axes if json.dumps(r.param(a), sort_keys=True, default=str)
+                    != json.dumps(base[a], sort_keys=True, default=str)]
+            words = [f"{a}={fmt_value(r.param(a))}" for a in diff if a not in PAPER_AS_WRITTEN]
+            scheme = [a for a in diff if a in PAPER_AS_WRITTEN]
+            if scheme and scheme_of(r.config) == "paper as written":
+                words.append("paper as written")
+            else:
+                words += [f"{a}={fmt_value(r.param(a))}" for a in scheme]
+            labels[r.key] = " ".join([case] + words)
+        seen: dict[str, int] = {}
+        for lab in labels.values():
+            seen[lab] = seen.get(lab, 0) + 1
+        for r in rs:
+            if seen[labels[r.key]] > 1:  # not unique: every varying value
+                labels[r.key] = " ".join([case] + [f"{a}={fmt_value(r.param(a))}" for a in axes])
+        out.update(labels)
+    return out
 
 
 def sort_key(run: Run, axes: list[str]) -> tuple:

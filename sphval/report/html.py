@@ -25,7 +25,14 @@ pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:12px}
 figure{margin:1em 0}figure img{max-width:100%;height:auto;border:1px solid #ddd}
 figcaption{font-size:.92em;color:#333}
 details{margin:.3em 0}summary{cursor:pointer}
-nav ul{columns:2;font-size:.95em}
+nav ul{list-style:none;padding:0;margin:.3em 0;font-size:.9em;line-height:1.7}
+nav li{display:inline}nav li+li:before{content:" · ";color:#888}
+.table-wrap{max-width:100%;overflow-x:auto;margin:.6em 0 1.2em}.table-wrap table{margin:0}
+.summary{display:flex;flex-wrap:wrap;gap:1em;align-items:flex-start}
+.summary-table{flex:1 1 640px;min-width:0}.summary-figure{flex:1 1 440px;max-width:520px}
+.summary-figure figure{margin:0}.summary td{white-space:nowrap}.summary th{font-size:12px}
+p.verdict{font-size:1.05em;margin:.4em 0}
+h1+p{margin-top:.2em}
 """
 
 
@@ -81,8 +88,9 @@ class Table:
         head = "".join(f"<th{lcls if i in self.left else ''}>{h}</th>"
                        for i, h in enumerate(self.headers))
         cap = f"<caption>{esc(self.caption)}</caption>" if self.caption else ""
-        return ("<table>" + cap + "<thead><tr>" + head + "</tr></thead><tbody>\n"
-                + "\n".join(self.rows) + "\n</tbody></table>")
+        # wide tables scroll inside their own box: the page never overflows sideways
+        return ('<div class="table-wrap"><table>' + cap + "<thead><tr>" + head
+                + "</tr></thead><tbody>\n" + "\n".join(self.rows) + "\n</tbody></table></div>")
 
 
 def figure_html(fig) -> str:
@@ -91,8 +99,9 @@ def figure_html(fig) -> str:
             f"<figcaption>{esc(fig.caption)}{links}</figcaption></figure>")
 
 
-def details(summary: str, body: str) -> str:
-    return f"<details><summary>{esc(summary)}</summary>{body}</details>"
+def details(summary: str, body: str, ident: str | None = None) -> str:
+    attr = f' id="{esc(ident)}"' if ident else ""
+    return f"<details{attr}><summary>{esc(summary)}</summary>{body}</details>"
 
 
 def json_block(obj: Any) -> str:
@@ -113,6 +122,7 @@ def page(title: str, build_line: str, sections: list[tuple[str, str, str]], intr
         "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
         f"<title>{esc(title)}</title>\n<style>{CSS}</style>\n</head>\n<body>\n"
         f"<h1>{esc(title)}</h1>\n{intro}\n"
+        f"{nav}\n"
         f'<p class="note build-time">{esc(build_line)}</p>\n'
-        f"{nav}\n{body}\n</body>\n</html>\n"
+        f"{body}\n</body>\n</html>\n"
     )

@@ -87,11 +87,6 @@ def make_tiny_cache(root: Path) -> Path:
     return root
 
 
-@pytest.fixture(scope="session")
-def tiny_cache(tmp_path_factory) -> Path:
-    return make_tiny_cache(tmp_path_factory.mktemp("report_cache"))
-
-
 @contextlib.contextmanager
 def solver_forbidden():
     """Inside: any call of the solver fails the test (a report must never simulate)."""
@@ -187,12 +182,18 @@ def test_images_exist_and_are_png(report):
             assert (path.parent / href).is_file(), href
 
 
-def test_every_run_in_tables(report):
+def test_every_run_in_tables(report, tiny_cache):
+    from sphval.report.data import scan_runs, short_labels
+
     _, text, _ = report
     table = " ".join(_parse(text).table_text)
+    completed, failed, _ = scan_runs(tiny_cache, EXPERIMENT)
+    short = short_labels(completed + failed)
+    prov = _section(text, "provenance")
     for key, _case, _o, params in _RUNS:
         assert key in table
-        assert _label(params) in table
+        assert short[key] in table  # tables show the short label ...
+        assert f"{_label(params)} — {key}" in prov  # ... the provenance the full one
     assert FAILED_KEY in table
     assert OTHER_KEY not in text and "other-label" not in text
     assert "unfinished-run" not in table
@@ -391,3 +392,48 @@ def test_zipped_axes_are_one_effect():
             Stub(cs=0.12, kernel="double-cosine", dd="delta-sph", wp="non-negative"),
             Stub(cs=0.12, kernel="double-cosine", dd="none", wp="eos")]
     assert _linked_axes(runs, ["cs", "kernel", "dd", "wp"]) == [["cs"], ["kernel"], ["dd", "wp"]]
+
+
+def _stub_run(key, case, **params):
+    from sphval.report.data import Run
+    from sphval.solver.config import resolve
+
+    cfg = resolve(case, {k: v for k, v in params.items()}).to_dict()
+    return Run(key=key, label="long label", status="completed", reason=None,
+               params=dict(params), experiments=["x"], path=Path("."), config=cfg)
+
+
+def test_short_labels_name_only_what_sets_a_run_apart():
+    from sphval.report.data import short_labels
+
+    paper = dict(kernel="double-cosine", h_over_dx=1.3, density_diffusion="none",
+                 wall_pressure="eos")
+    runs = [_stub_run("a", "dry-bed-1", dx=0.01, cs=0.12, t_end=0.25),
+            _stub_run("b", "dry-bed-1", dx=0.005, cs=0.12, t_end=0.25),
+            _stub_run("c", "dry-bed-1", dx=0.005, cs=0.0, t_end=0.25),
+            _stub_run("d", "dry-bed-1", dx=0.005, cs=0.12, t_end=0.25, **paper),
+            _stub_run("e", "hydrostatic-tank", dx=0.005, t_end=0.5),
+            _stub_run("f", "hydrostatic-tank", dx=0.005, t_end=0.5, **paper)]
+    labels = short_labels(runs)
+    assert labels == {"a": "dry-bed-1 dx=0.01", "b": "dry-bed-1", "c": "dry-bed-1 cs=0",
+                      "d": "dry-bed-1 paper as written",
+                      # a tie between the two schemes goes to the configuration default
+                      "e": "hydrostatic-tank", "f": "hydrostatic-tank paper as written"}
+
+
+def test_summary_shows_the_check_verdict(tiny_cache, tmp_path):
+    verdict = {"passed": False, "failures": ["shifted RMS front error 0.123 >= 0.08"],
+               "text": "check tiny: ...\nFAIL\n  - shifted RMS front error 0.123 >= 0.08",
+               "thresholds": {"max_front_rms_Z_shifted": 0.08, "max_escaped": 0,
+                              "require_decreasing": True}}
+    with solver_forbidden():
+        text = build_report(EXPERIMENT, tiny_cache, tmp_path, verdict=verdict).read_text()
+    sec = _section(text, "summary")
+    assert text.index('id="summary"') < text.index('id="runs"')  # the summary comes first
+    assert ">FAIL<" in sec and "shifted RMS front error 0.123 &gt;= 0.08" in sec
+    assert "below 0.08" in sec
+
+
+def test_summary_says_when_there_is_no_gate(report):
+    _, text, _ = report
+    assert "No pass/fail gate" in _section(text, "summary")

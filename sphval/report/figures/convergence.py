@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ...validation.reference import PRIMARY_FRONT_REFERENCE
-from ..analysis import ConvergenceFamily, fitted_order
+from ..analysis import T_SELF_MAX, ConvergenceFamily, fitted_order
 from ..data import Run
-from .common import Figure, FigureWriter, log_ticks, no_data, style, summary_value
+from .common import Figure, FigureWriter, log_ticks, no_data, style, summary_value, wrap_title
 
 __all__ = ["convergence_figure"]
 
@@ -19,7 +19,10 @@ def _analytical_err(run: Run):
 
 
 def convergence_figure(fw: FigureWriter, stem: str, fam: ConvergenceFamily, selfconv: list,
-                       title: str) -> tuple[Figure, dict]:
+                       title: str, fixed: str = "") -> tuple[Figure, dict]:
+    """Two panels against dx: the error against the reference, and the self-convergence
+    difference with its fitted (observed) order. ``title`` says what varies (dx);
+    ``fixed`` (the settings the family shares) goes in the caption."""
     fig, axes = fw.new(1, 2, width=9.0, height=3.6)
     dx = fam.dxs
     orders: dict = {}
@@ -60,7 +63,7 @@ def convergence_figure(fw: FigureWriter, stem: str, fam: ConvergenceFamily, self
     orders["self_convergence"] = p
     if ok.any():
         ax.loglog(sdx[ok], sd[ok], marker="s",
-                  label="‖Z_dx − Z_coarser‖₂, T ≤ 3"
+                  label=f"‖Z_dx − Z_coarser‖₂, T ≤ {T_SELF_MAX:g}"
                   + ("" if p is None else f"\n(observed order {p:.2f})"), **style(0))
         if p is not None and ok.sum() >= 2:
             c = np.exp(np.mean(np.log(sd[ok]) - p * np.log(sdx[ok])))
@@ -73,6 +76,11 @@ def convergence_figure(fw: FigureWriter, stem: str, fam: ConvergenceFamily, self
     ax.set_xlabel("dx of the finer run [m]")
     ax.set_ylabel("L2 difference of Z(T)")
     ax.set_title("self-convergence")
-    fig.suptitle(title)
+    fig.suptitle(wrap_title(title, 90))
     cites = [PRIMARY_FRONT_REFERENCE] if mm else []
-    return fw.save(fig, stem, f"Convergence for {title}.", cites), orders
+    what = ("RMS errors against Martin & Moyce (1952) Table 2 (left)" if mm else
+            "RMS ΔZ against the shallow-water front (left)")
+    cap = (f"{title}. {what} and the RMS difference of Z(T) between successive resolutions on "
+           f"T ≤ {T_SELF_MAX:g} (right), log-log, with fitted slopes."
+           + (f" Fixed settings: {fixed}." if fixed else ""))
+    return fw.save(fig, stem, cap, cites), orders

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ...validation.reference import PRIMARY_FRONT_REFERENCE
-from ..analysis import diagnostics_summary
+from ..analysis import AT_REST_LABEL, diagnostics_summary
 from ..data import Run, fmt_value, value_sort_key
 from .common import Figure, FigureWriter, hashable, no_data, style, summary_value
 
@@ -16,7 +16,7 @@ PARAM_METRICS = [
     ("front_rms_Z_shifted", "RMS ΔZ after best shift"),
     ("pressure_noise_max", "max pressure noise"),
     ("max_density_error", "max |ρ/ρ₀ − 1|"),
-    ("at_rest_speed_ratio", "at rest: max speed / 2 % √(gH)"),
+    ("at_rest_speed_ratio", AT_REST_LABEL),
 ]
 
 

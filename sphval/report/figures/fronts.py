@@ -52,21 +52,25 @@ def _exact_Z(T, run: Run):
 
 
 def front_panels(fw: FigureWriter, stem: str, runs: list[Run], panel_axes: list[str],
-                 colour_axes: list[str], mode: str, caption: str) -> Figure | None:
+                 colour_axes: list[str], mode: str, caption: str, title: str | None = None,
+                 size: tuple[float, float] | None = None) -> Figure | None:
     """Front curves Z(T), one panel per combination of ``panel_axes``.
 
     ``mode='experiment'``: Martin & Moyce Table 2 and Fig. 3 plus Ritter Z = 1 + 2T;
     ``mode='analytical'``: the run's Ritter or Stoker front (within the tank).
+    ``title`` replaces the panel title of a single panel; ``size`` (inches) the figure size.
     """
     curves = {r.key: r.front_xz() for r in runs}
     runs = [r for r in runs if curves[r.key] is not None]
     if not runs:
         return None
     groups = group_runs(runs, panel_axes)
+    if title is not None and len(groups) == 1:
+        groups = [(title, groups[0][1])]
     nrows, ncols = grid_shape(len(groups))
     extra = 0.18 * (title_lines(groups) - 1)
-    fig, axes = fw.new(nrows, ncols, width=min(4.2 * ncols, 12.0),
-                       height=(3.4 + extra) * nrows + 0.4, sharex=True, sharey=True)
+    width, height = size or (min(4.2 * ncols, 12.0), (3.4 + extra) * nrows + 0.4)
+    fig, axes = fw.new(nrows, ncols, width=width, height=height, sharex=True, sharey=True)
     cidx = colour_index(runs, colour_axes)
     t_max = max(float(np.nanmax(curves[r.key][0])) for r in runs)
     cites: list[str] = []

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...validation.impact import QUASI_STEADY_WINDOW_S, moving_average
+from ...validation.impact import ONSET_FRACTION, QUASI_STEADY_WINDOW_S, SMOOTHING_S, moving_average
 from ...validation.reference import load_reference
 from ..analysis import ImpactRecord
 from .common import Figure, FigureWriter, style
@@ -152,14 +152,15 @@ def impact_comparison_figure(fw: FigureWriter, stem: str, forces: list[ImpactRec
     if forces:
         parts.append("(a) net streamwise force on the column against time after the force "
                      "onset, each record shifted by its own onset (first time the moving "
-                     "average reaches 25 % of its peak; simulation and experiment onsets in "
-                     "the table below); the quasi-steady window of the metric shaded")
+                     f"average reaches {100 * ONSET_FRACTION:g} % of its peak; simulation and "
+                     "experiment onsets in the table below); the quasi-steady window of the "
+                     "metric shaded")
     if velocities:
         parts.append("(b) streamwise velocity at the probe against time after the bore "
                      "arrival: the simulation shifted by its first wet sample, the "
                      "experiment's t = 0 already is the arrival")
     cap = ("Bore impact on the column against Yeh & Petroff: " + "; ".join(parts)
-           + ". Simulation raw thin and light, its centred moving average (0.02 s, "
+           + f". Simulation raw thin and light, its centred moving average ({SMOOTHING_S:g} s, "
            "sphval.validation.impact) bold; experiment digitised points and the same moving average "
            "(black).")
     if clipped:
@@ -188,7 +189,8 @@ def force_history_figure(fw: FigureWriter, stem: str, forces: list[ImpactRecord]
     ax.set_title("force on the column (not compared with the experiment)")
     ax.legend(loc="upper right", fontsize=8)
     cap = ("Net streamwise force of the fluid on the column's wall particles against the "
-           "time from release, raw (thin, light) and its centred moving average (0.02 s). "
+           "time from release, raw (thin, light) and its centred moving average "
+           f"({SMOOTHING_S:g} s). "
            "Not compared with Yeh & Petroff: "
            + "; ".join(f"{r.run.label}: {r.reason}" for r in forces if r.reason) + ".")
     if clipped:
