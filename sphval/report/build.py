@@ -57,6 +57,11 @@ def _slug(text: str) -> str:
     return s.strip("-") or "x"
 
 
+def _mm_n2() -> float:
+    """The aspect ratio n² = H0/a of the Martin & Moyce series (from its data file's spec)."""
+    return load_reference(PRIMARY_FRONT_REFERENCE).n2
+
+
 def _fig_block(fig) -> str:
     return figure_html(fig) if fig is not None else ""
 
@@ -190,7 +195,8 @@ def _summary_section(fw, completed, failed, verdict, name, cites: set) -> str:
     if mm:
         fig = F.front_panels(
             fw, "summary_front", mm, [], [], "experiment",
-            "The runs of the table with n² = 2 against Martin & Moyce (1952) Table 2 (filled "
+            f"The runs of the table with n² = {_mm_n2():g} against Martin & Moyce (1952) "
+            "Table 2 (filled "
             "circles), their Fig. 3 series (open squares) and Ritter's front (dashed).",
             title="surge front Z(T): each scheme's finest run", size=(5.6, 3.9))
     else:
@@ -286,19 +292,14 @@ def _est_metrics(run: Run, est: str) -> dict | None:
 
 
 def _error_table(runs: list[Run], axes: list[str]) -> str:
-    panel_axes, _ = _colour_panel(axes)
-    heads = (["run", "key"] + [esc(a) for a in axes]
+    """Every estimator's errors per run. The run's short label says what sets it apart; its
+    other settings are in the Runs table and the provenance."""
+    heads = (["run", "key"]
              + ["estimator", "RMS ΔZ", "max |ΔZ|", "RMS ΔT", "shift T", "shift [s]",
                 "RMS ΔZ shifted", "spread RMS", "spread max", "p-noise final", "p-noise max",
                 "max |ρ/ρ₀−1|", "RMS ΔH", "note"])
-    na = len(axes)
-    t = Table(heads, left=tuple([0, 1, na + 2, len(heads) - 1]))
-    group = None
+    t = Table(heads, left=(0, 1, 2, len(heads) - 1))
     for r in sorted(runs, key=lambda r: sort_key(r, axes)):
-        g = params_label({a: r.param(a) for a in panel_axes}, panel_axes)
-        if panel_axes and g != group:
-            t.group(g)
-            group = g
         m = r.metrics or {}
         d = diagnostics_summary(r)
         sp = m.get("estimator_spread") or {}
@@ -310,8 +311,7 @@ def _error_table(runs: list[Run], axes: list[str]) -> str:
         if not m or _est_metrics(r, r.default_estimator) is None:
             ests = [r.default_estimator]  # nothing per estimator: one row with the reason
         n = len(ests)
-        run_cells = [esc(r.label), f'<span class="mono">{esc(r.key)}</span>'] + \
-            [esc(fmt_value(r.param(a))) for a in axes]
+        run_cells = [esc(r.label), f'<span class="mono">{esc(r.key)}</span>']
         tail = [num(sp.get("rms"), reason=sp.get("reason")), num(sp.get("max")),
                 num(d["pressure_noise_final"]), num(d["pressure_noise_max"]),
                 num(d["max_density_error"]), num(hrms)]
@@ -378,7 +378,8 @@ def _fronts_section(fw, completed, cites: set) -> str:
         pa, ca = _colour_panel(axes)
         fig = F.front_panels(
             fw, "front_martin_moyce", mm, pa, ca, "experiment",
-            "Surge front Z = x/a against T (default front estimator) for every n² = 2 run, "
+            "Surge front Z = x/a against T (default front estimator) for every "
+            f"n² = {_mm_n2():g} run, "
             "with Martin & Moyce (1952) Table 2 (filled circles), their Fig. 3 series (open "
             "squares) and Ritter's front Z = 1 + 2T (dashed)."
             + (f" One panel per {', '.join(pa)}." if pa else ""))
@@ -493,7 +494,7 @@ def _effects_section(fw, completed) -> str:
 def _height_section(fw, completed, cites: set) -> str:
     mm = [r for r in completed if r.matches_martin_moyce()]
     if not mm:
-        return "<p>No n² = 2 run to compare with Table 6.</p>"
+        return f"<p>No n² = {_mm_n2():g} run to compare with Table 6.</p>"
     axes = sweep_axes(mm)
     pa, ca = _colour_panel(axes)
     fig = F.height_panels(fw, "height_table6", mm, pa, ca)
@@ -519,7 +520,8 @@ def _snapshot_section(fw, completed) -> str:
         gif = F.snapshot_gif(fw, f"{stem}_anim", rep)
         if gif:
             block += (f'<figure><img src="{esc(gif)}" alt="animation of {esc(case)}">'
-                      f"<figcaption>Animation from the run's snapshots (≤ 20 frames).</figcaption>"
+                      f"<figcaption>Animation from the run's snapshots (≤ {F.GIF_MAX_FRAMES} "
+                      "frames).</figcaption>"
                       "</figure>")
         out.append(block)
     notes = "".join(f"<p class='note'>{esc(n)}</p>" for n in fw.notes)

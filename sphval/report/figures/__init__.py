@@ -17,11 +17,12 @@ from .impact_3d import (
     force_history_figure,
     impact_comparison_figure,
 )
-from .snapshots import snapshot_figure, snapshot_gif
+from .snapshots import GIF_MAX_FRAMES, snapshot_figure, snapshot_gif
 from .snapshots_3d import obstacle_box, snapshot_views_3d
 
 __all__ = [
     "FORCE_REFERENCE",
+    "GIF_MAX_FRAMES",
     "OKABE_ITO",
     "PARAM_METRICS",
     "VELOCITY_REFERENCE",

@@ -66,4 +66,4 @@ def parameter_figure(fw: FigureWriter, stem: str, runs: list[Run], axis: str,
         if any_drawn and ax is axes.flat[0]:
             ax.legend()
     return fw.save(fig, stem, f"Metrics against {axis} (default front estimator, "
-                   "Table 2 errors where n² = 2).", [PRIMARY_FRONT_REFERENCE])
+                   "Table 2 errors where the run's n² is Martin & Moyce's).", [PRIMARY_FRONT_REFERENCE])

@@ -15,7 +15,7 @@ from ..data import Run
 from .common import RC, FigureWriter
 from .snapshots_3d import MAX_POINTS_3D, snapshot_views_3d
 
-__all__ = ["load_snapshot", "pick_evenly", "snapshot_figure", "snapshot_gif"]
+__all__ = ["GIF_MAX_FRAMES", "load_snapshot", "pick_evenly", "snapshot_figure", "snapshot_gif"]
 
 
 def load_snapshot(path: Path):
@@ -97,7 +97,11 @@ def snapshot_figure(fw: FigureWriter, stem: str, run: Run, max_panels: int = 4,
                    f"x = a = {run.a:g} m).")
 
 
-def snapshot_gif(fw: FigureWriter, stem: str, run: Run, max_frames: int = 20) -> str | None:
+GIF_MAX_FRAMES = 20  # an animation shows at most this many of a run's snapshots
+
+
+def snapshot_gif(fw: FigureWriter, stem: str, run: Run,
+                 max_frames: int = GIF_MAX_FRAMES) -> str | None:
     if not animation.PillowWriter.isAvailable():
         fw.notes.append(f"{run.label}: Pillow not installed, animation skipped")
         return None
