@@ -126,7 +126,8 @@ def _summary_section(fw, completed, failed, verdict, name, cites: set) -> str:
                 f"RMS ΔZ below {num(th.get('max_front_rms_Z_shifted'), 'g')}, "
                 + ("self-convergence differences decreasing, " if th.get("require_decreasing")
                    else "")
-                + f"at most {num(th.get('max_escaped'))} escaped particles).")
+                + ("no escaped particle)." if th.get("max_escaped") == 0 else
+                   f"at most {num(th.get('max_escaped'))} escaped particles)."))
         if not ok and verdict.get("failures"):
             gate += " Failed: " + "; ".join(esc(f) for f in verdict["failures"]) + "."
         out.append(f'<p class="verdict">{gate} Runs: {counts}.</p>'

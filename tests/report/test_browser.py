@@ -26,11 +26,10 @@ from urllib.parse import unquote, urlparse
 
 import pytest
 
-from sphval.report import build_report
 from sphval.report.analysis import convergence_families, diagnostics_summary, fitted_order, self_convergence
 from sphval.report.data import scan_runs
 
-from test_report import EXPERIMENT, solver_forbidden
+from test_report import EXPERIMENT
 
 CHROMIUM = os.environ.get("SPHVAL_CHROMIUM", "/usr/bin/chromium")
 # flags known to work as root in a container, without network or GPU; Playwright adds
@@ -62,9 +61,9 @@ def sync_playwright():
 
 
 @pytest.fixture(scope="module")
-def built(tiny_cache, tmp_path_factory) -> Path:
-    with solver_forbidden():
-        return build_report(EXPERIMENT, tiny_cache, tmp_path_factory.mktemp("browser"))
+def built(report) -> Path:
+    """The tiny sweep's report (conftest.py), the one test_report.py reads as text."""
+    return report[0]
 
 
 @pytest.fixture(scope="module")

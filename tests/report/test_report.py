@@ -105,17 +105,6 @@ def solver_forbidden():
         mp.undo()
 
 
-@pytest.fixture(scope="session")
-def report(tiny_cache, tmp_path_factory):
-    with solver_forbidden():
-        out = tmp_path_factory.mktemp("reports")
-        first = build_report(EXPERIMENT, results_dir=tiny_cache, out_dir=out)
-        text1 = first.read_text(encoding="utf-8")
-        second = build_report(EXPERIMENT, results_dir=tiny_cache, out_dir=out)
-        text2 = second.read_text(encoding="utf-8")
-    return first, text1, text2
-
-
 class _Collector(HTMLParser):
     def __init__(self):
         super().__init__()
