@@ -36,6 +36,7 @@ except ImportError:  # Python 3.10
     from importlib.abc import Traversable
 
 from ..solver.config import FIELDS, ConfigError, SimConfig, resolve
+from .cache import run_key
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -143,7 +144,6 @@ def _expand(product: dict, zipped: dict) -> list[dict]:
 # ----------------------------------------------------------------------------- parsing
 def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experiment:
     """Validate a parsed TOML document and expand it into resolved runs."""
-    from .cache import run_key
 
     where = name
     data = _check_table(where, data)

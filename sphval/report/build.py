@@ -9,7 +9,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..io.runner import environment
-from ..solver.config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, resolve, scheme_of
+from ..solver.cases import CASES
+from ..solver.config import FIELDS, PAPER_AS_WRITTEN, SCHEME_REASONS, scheme_of
 from ..validation.impact import ONSET_FRACTION, SMOOTHING_S
 from ..validation.reference import HEIGHT_REFERENCE, PRIMARY_FRONT_REFERENCE, citation, load_reference
 from . import figures as F
@@ -30,8 +31,6 @@ from .html import Table, details, esc, figure_html, json_block, num, page
 __all__ = ["build_report"]
 
 BUILD_PREFIX = "Report built "
-SNAPSHOT_CASES = ("dry-bed-1", "dry-bed-2", "wet-bed")
-YEH_PETROFF_CASE = "yeh-petroff-3d"  # the case whose probe the velocity record is from
 
 
 def _colour_panel(axes: list[str]) -> tuple[list[str], list[str]]:
@@ -508,7 +507,7 @@ def _height_section(fw, completed, cites: set) -> str:
 def _snapshot_section(fw, completed) -> str:
     out = []
     for case, rs in _by_case(completed).items():
-        if case not in SNAPSHOT_CASES:
+        if case not in CASES or not CASES[case].compare.snapshots:
             continue
         withsnap = [r for r in rs if r.snapshot_paths()]
         if not withsnap:
@@ -594,7 +593,9 @@ def _impact3d_section(fw, runs3d: list[Run], axes, cites: set) -> str:
                       if rec.compared and rec.metrics), None)
     rises = ("" if onset_exp is None else
              f" (its data file: the force onset is at t = {num(onset_exp)} s)")
-    probe_x = resolve(YEH_PETROFF_CASE).probe_x
+    # the experiment's probe: where the case that is compared with Yeh & Petroff puts it
+    probe_x = next((c.defaults["probe_x"] for c in CASES.values()
+                    if c.compare.impact == "yeh-petroff" and "probe_x" in c.defaults), None)
     out = ["<p>3D runs (config <code>dim = 3</code>). Side and top views of the particle "
            "snapshots in the layout of the paper's Figs. 8 and 9, then the bore's impact on "
            "the column. <b>Alignment.</b> The simulation releases the water instantly at "

@@ -15,7 +15,8 @@ import pytest
 from sphval.harness.cache import MARKER, ResultStore
 from sphval.cli import main
 from sphval.harness.experiments import load_experiment
-from sphval.harness.sweep import estimate, run_sweep
+from sphval.harness.cost import estimate
+from sphval.harness.sweep import run_sweep
 
 TINY = """
 name = "tiny"
@@ -124,7 +125,7 @@ def test_dask_gives_bit_identical_results(tiny, tmp_path):
 def test_self_convergence_on_synthetic_curves():
     import numpy as np
 
-    from sphval.harness.check import self_convergence
+    from sphval.validation.convergence import self_convergence
 
     T = np.linspace(0, 3.5, 200)
     exact = 1 + T**2 / 4
@@ -206,3 +207,25 @@ def test_killed_sweep_stops_its_workers_and_leaves_runs_pending(tmp_path, sig, d
         assert proc.returncode == 130
     store = ResultStore(results)
     assert store.finished_keys() == []  # nothing half-done is marked complete
+
+
+def test_analyse_recomputes_stale_metrics_without_simulating(tiny, tmp_path, capsys):
+    import json
+
+    results = tmp_path / "res"
+    assert main(["sweep", str(tiny), "--results", str(results), "--jobs", "1", "--no-report"]) == 0
+    store = ResultStore(results)
+    keys = store.finished_keys()
+    d = store.run_dir(keys[0])
+    ts_stamp = (d / "timeseries.csv").stat().st_mtime_ns
+    m = json.loads((d / "metrics.json").read_text())
+    (d / "metrics.json").write_text(json.dumps(dict(m, analysis_version="old", summary={})))
+    capsys.readouterr()
+    assert main(["analyse", str(tiny), "--results", str(results)]) == 0
+    out = capsys.readouterr().out
+    assert "1 recomputed, 1 already current" in out
+    fresh = json.loads((d / "metrics.json").read_text())
+    assert fresh["analysis_version"] == m["analysis_version"] and fresh["summary"] == m["summary"]
+    assert (d / "timeseries.csv").stat().st_mtime_ns == ts_stamp  # not re-simulated
+    assert main(["analyse", str(tiny), "--results", str(results)]) == 0
+    assert "0 recomputed, 2 already current" in capsys.readouterr().out
