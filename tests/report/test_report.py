@@ -426,3 +426,18 @@ def test_summary_shows_the_check_verdict(tiny_cache, tmp_path):
 def test_summary_says_when_there_is_no_gate(report):
     _, text, _ = report
     assert "No pass/fail gate" in _section(text, "summary")
+
+
+def test_3d_summary_has_the_impact_numbers(report_3d, cache_3d):
+    from sphval.report.html import num
+
+    _, text, _, _, _ = report_3d
+    sec = _section(text, "summary")
+    yp = _RUNS_3D[0][0]
+    imp = json.loads((cache_3d / "runs" / yp / "metrics.json").read_text())["impact"]
+    for metric, value in (("peak_ratio", imp["force"]["peak_ratio"]),
+                          ("probe_rms_m_per_s", imp["velocity"]["rms_m_per_s"])):
+        if value is None:
+            continue
+        assert f'data-key="{yp}" data-metric="{metric}">{num(value)}<' in sec, metric
+    assert "force peak sim / exp" in sec
