@@ -24,6 +24,7 @@ Identical runs (same cache key) produced by two groups are run once.
 from __future__ import annotations
 
 import itertools
+import math
 import sys
 from dataclasses import dataclass, field
 from importlib import resources
@@ -35,6 +36,7 @@ try:
 except ImportError:  # Python 3.10
     from importlib.abc import Traversable
 
+from ..io.atomic import is_slug
 from ..solver.config import FIELDS, ConfigError, SimConfig, resolve
 from .cache import run_key
 
@@ -52,6 +54,9 @@ GROUP_KEYS = ("label", "description", "base", "product", "zip")
 # [check] keys read by sphval.harness.check (value types)
 CHECK_KEYS = {"max_escaped": int, "t_max_T": float, "n_grid": int,
               "max_front_rms_Z_shifted": float, "require_decreasing": bool}
+# allowed ranges of the numeric [check] values (closed), checked when the file is loaded
+CHECK_RANGES = {"max_escaped": (0, 10**9), "t_max_T": (1e-6, 1e3), "n_grid": (2, 10**6),
+                "max_front_rms_Z_shifted": (1e-9, 1e3)}
 
 
 @dataclass(frozen=True)
@@ -154,6 +159,11 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     exp_name = data.get("name", name)
     if not isinstance(exp_name, str) or not exp_name.strip():
         raise ConfigError(f"{where}: 'name' must be a non-empty string")
+    if not is_slug(exp_name):  # it names files: results/experiments/NAME.json, reports/NAME/
+        raise ConfigError(f"{where}: name {exp_name!r} is not a valid experiment name: use "
+                          "1-64 letters, digits, '-', '_' or '.', starting with a letter or "
+                          "digit (no '/', '..' or spaces)" + ("" if "name" in data else
+                                                              "; set name = \"...\" in the file"))
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"{where}: 'description' must be a string")
@@ -169,6 +179,11 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
             and (want is float or float(value).is_integer()))
         if not ok:
             raise ConfigError(f"{where}.check.{key}={value!r} is not a valid {want.__name__}")
+        if key in CHECK_RANGES:
+            lo, hi = CHECK_RANGES[key]
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise ConfigError(f"{where}.check.{key}={value!r} is out of range; allowed "
+                                  f"[{lo:g}, {hi:g}]")
 
     if "groups" in data:
         if "product" in data or "zip" in data:
@@ -203,7 +218,13 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     resolved = []
     for glabel, values, axis_keys, gwhere in raw:
         values = dict(values)
+        if not values:  # no silent full default preset: a file must say what it runs
+            raise ConfigError(f"{gwhere}: sets no configuration value, so it would run the "
+                              "whole default preset; give [base] (e.g. case = \"dry-bed-1\", "
+                              "dx, t_end) or axes")
         case = values.pop("case", FIELDS["case"].default)
+        if not isinstance(case, str):
+            raise ConfigError(f"{gwhere}: case={case!r} is not a case name")
         try:
             cfg = resolve(str(case), values)
         except ConfigError as exc:
@@ -279,6 +300,8 @@ def load_experiment(name_or_path) -> Experiment:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML (not UTF-8 text: byte {exc.start})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
     return parse_experiment(data, Path(path.name).stem, path)

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import re
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -19,8 +21,9 @@ from dataclasses import dataclass
 from ..io.rundir import TIMESERIES
 from ..solver.config import ConfigError
 from ..validation.compare import compare_run, ensure_metrics
-from .cache import COMPLETED, FAILED, PENDING, ResultStore
-from .cost import Estimate, estimate
+from .cache import (COMPLETED, CORRUPT, FAILED, LOCK_REFRESH_S, MARKER, PENDING,
+                    ResultStore)
+from .cost import Estimate, estimate, particle_limit
 from .experiments import Experiment, RunSpec
 from .progress import SweepProgress, fmt_seconds as _fmt_seconds
 from .workers import _exit_when_orphaned, _terminate_workers, simulate_run
@@ -36,11 +39,20 @@ class Planned:
 
 
 def plan(experiment: Experiment, store: ResultStore, force: bool = False,
-         retry_failed: bool = False) -> list[Planned]:
+         retry_failed: bool = False, max_particles: int | None = None) -> list[Planned]:
+    """Each run's cached state, estimate and whether it is to run. Raises ConfigError
+    (before anything is allocated or written) if a run exceeds the particle limit."""
+    from ..solver.geometry import ParticleLimitError, check_particle_limit
+
+    limit = particle_limit(max_particles)
     out = []
     for run in experiment.runs:
+        try:
+            check_particle_limit(run.cfg, limit, what=f"run {run.label!r}")
+        except ParticleLimitError as exc:
+            raise ConfigError(str(exc)) from None
         state = store.status(run.key)
-        todo = force or state == PENDING or (state == FAILED and retry_failed)
+        todo = force or state in (PENDING, CORRUPT) or (state == FAILED and retry_failed)
         out.append(Planned(run, state, estimate(run.cfg), todo))
     return out
 
@@ -70,15 +82,82 @@ def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> st
 
 
 # ----------------------------------------------------------------------------- executors
+SCHEDULER_TIMEOUT_S = 5.0  # connect and handshake timeout of --scheduler
+_ADDRESS = re.compile(r"(?:(?P<proto>tcp|tls)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)"
+                      r":(?P<port>[0-9]{1,5})")
+
+
+def check_scheduler(address: str, timeout_s: float | None = None) -> None:
+    """Refuse an address that is not ``[tcp://|tls://]HOST:PORT``, a host that does not
+    answer within ``timeout_s``, and (tcp) a server that is not a Dask scheduler: a Dask
+    scheduler greets a new connection with a length-prefixed handshake frame, so the first
+    8 bytes must arrive promptly and hold a small length (a web server sends nothing, or
+    text whose bytes read as an absurd length)."""
+    import socket
+    import struct
+
+    timeout_s = SCHEDULER_TIMEOUT_S if timeout_s is None else timeout_s
+    if address.startswith("inproc://") and len(address) > len("inproc://"):
+        return  # a scheduler inside this process (tests, notebooks): nothing to probe
+    m = _ADDRESS.fullmatch(address.strip())
+    if not m or not 1 <= int(m["port"]) <= 65535:
+        raise ConfigError(f"--scheduler {address!r} is not a Dask scheduler address; expected "
+                          "tcp://HOST:PORT (or tls://HOST:PORT, inproc://...)")
+    host = m["host"].strip("[]")
+    try:
+        sock = socket.create_connection((host, int(m["port"])), timeout=timeout_s)
+    except OSError as exc:
+        why = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ConfigError(f"--scheduler {address!r}: cannot connect ({why})") from None
+    try:
+        if m["proto"] == "tls":
+            return  # TLS speaks first from the client; dask checks the rest
+        sock.settimeout(timeout_s)
+        head = b""
+        try:
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except (TimeoutError, OSError):
+            pass
+        n = struct.unpack("<Q", head)[0] if len(head) == 8 else 0
+        if not 0 < n < (1 << 24):
+            raise ConfigError(f"--scheduler {address!r} is not a Dask scheduler (no Dask "
+                              f"handshake within {timeout_s:g} s)")
+    finally:
+        sock.close()
+
+
 def dask_client(address: str):
-    try:  # optional dependency (extra 'dask')
+    try:
         from dask.distributed import Client
     except ImportError:
         raise ConfigError("--scheduler needs dask.distributed: pip install 'sphval[dask]'") from None
+    check_scheduler(address)
     try:
-        return Client(address, timeout="10s")
-    except (OSError, TimeoutError) as exc:
-        raise ConfigError(f"cannot connect to the Dask scheduler at {address!r}: {exc}") from None
+        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S * 2:g}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ConfigError(f"--scheduler {address!r}: cannot connect ({exc})") from None
+
+
+class _Result:
+    """A finished in-process call with the Future interface the loop uses."""
+
+    def __init__(self, fn, *args):
+        try:
+            self._value, self._exc = fn(*args), None
+        except BaseException as exc:  # noqa: BLE001 - re-raised by result()
+            self._value, self._exc = None, exc
+
+    def done(self):
+        return True
+
+    def result(self):
+        if self._exc is not None:
+            raise self._exc
+        return self._value
 
 
 def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict) -> str:
@@ -109,13 +188,32 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
     return result["status"]
 
 
+def _heartbeat(store: ResultStore, held: set, stop) -> None:
+    """Refresh the mtime of this sweep's locks so other sweeps see them as live."""
+    while not stop.wait(LOCK_REFRESH_S):
+        for key in list(held):
+            try:
+                os.utime(store.lock_path(key))
+            except OSError:
+                pass
+
+
 def run_sweep(experiment: Experiment, results="results", jobs: int | None = None,
               scheduler: str | None = None, force: bool = False, retry_failed: bool = False,
-              progress: bool | None = None, log=None) -> dict:
-    """Run every run of ``experiment`` that is not cached; returns counts per outcome."""
+              progress: bool | None = None, log=None, max_particles: int | None = None) -> dict:
+    """Run every run of ``experiment`` that is not cached; returns counts per outcome.
+
+    Each run is claimed with a lock file before it starts (:meth:`ResultStore.claim`), so
+    sweeps running at the same time into one results folder share the work: a run another
+    live sweep holds is waited for and counted under ``elsewhere`` once it is done.
+    """
+    import threading
+
     store = ResultStore(results)
     jobs = jobs or os.cpu_count() or 1
-    planned = plan(experiment, store, force=force, retry_failed=retry_failed)
+    t_start = time.time()
+    planned = plan(experiment, store, force=force, retry_failed=retry_failed,
+                   max_particles=max_particles)
     todo = sorted([p for p in planned if p.todo], key=lambda p: -p.est.particle_steps)
     client = pool = None
     if scheduler and todo:
@@ -123,42 +221,115 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
     store.root.mkdir(parents=True, exist_ok=True)
     store.write_manifest(experiment)
     for p in planned:
+        if p.state == CORRUPT:
+            sys.stderr.write(f"sphval: redoing corrupt run {p.run.label} ({p.run.key}): "
+                             f"{store.corrupt.get(p.run.key, 'files differ from its marker')}\n")
         if not p.todo:
             store.add_experiment(p.run.key, experiment.name, p.run.label, p.run.params,
                                  p.run.group)
-    counts = {"cached": len(planned) - len(todo), COMPLETED: 0, FAILED: 0}
+    counts = {"cached": len(planned) - len(todo), COMPLETED: 0, FAILED: 0,
+              "corrupt": sum(p.state == CORRUPT for p in planned), "elsewhere": 0}
     if not todo:
         store.write_index()
         return counts
 
     prog = SweepProgress(experiment.name, todo, jobs if not scheduler else len(todo),
                          enabled=progress)
+    held: set[str] = set()
+    stop = threading.Event()
+    beat = threading.Thread(target=_heartbeat, args=(store, held, stop), daemon=True,
+                            name="sphval-lock-heartbeat")
+    beat.start()
+
+    def done_elsewhere(p: Planned) -> str | None:
+        """After claiming: the run's status if another sweep finished it during this one."""
+        st = store.status(p.run.key)
+        if st not in (COMPLETED, FAILED):
+            return None
+        try:
+            newer = (store.run_dir(p.run.key) / MARKER).stat().st_mtime >= t_start
+        except OSError:
+            newer = False
+        if newer or not (force or (st == FAILED and retry_failed)):
+            return st
+        return None
+
+    def record(p: Planned, status: str) -> None:
+        counts[status] += 1
+        prog.finished(p, status)
+        if log:
+            log(f"{p.run.label}: {status}")
+
     try:
         if client is not None:
-            results = _as_completed(todo, lambda p: client.submit(
-                simulate_run, p.run.cfg.to_dict(), p.run.label,
-                key=f"sphval-{p.run.key}-{os.getpid()}", pure=False))
+            limit = len(todo)
+            submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label,  # noqa: E731
+                                             key=f"sphval-{p.run.key}-{os.getpid()}", pure=False)
         elif jobs > 1 and len(todo) > 1:
-            pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)),
-                                       mp_context=mp.get_context("spawn"),
+            limit = min(jobs, len(todo))
+            pool = ProcessPoolExecutor(max_workers=limit, mp_context=mp.get_context("spawn"),
                                        initializer=_exit_when_orphaned)
-            results = _as_completed(todo, lambda p: pool.submit(
-                simulate_run, p.run.cfg.to_dict(), p.run.label), prog.update)
-        else:  # in-process, one at a time
-            results = ((p, simulate_run(p.run.cfg.to_dict(), p.run.label)) for p in todo)
-        for p, result in results:
-            status = _finish(store, experiment, p, result)
-            counts[status] += 1
-            prog.finished(p, status)
-            if log:
-                log(f"{p.run.label}: {status}")
-    except BaseException:  # Ctrl-C / SIGTERM: unfinished runs stay pending, workers stop now
+            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
+        else:
+            limit = 1  # in-process, one at a time (the call runs inside submit)
+            submit = lambda p: _Result(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
+
+        queue = list(todo)
+        waiting: list[Planned] = []  # claimed by another live sweep
+        in_flight: dict = {}
+        last_wait_check = 0.0
+        while queue or in_flight or waiting:
+            busy = False
+            while queue and len(in_flight) < limit:
+                p = queue.pop(0)
+                if not store.claim(p.run.key):
+                    waiting.append(p)
+                    continue
+                held.add(p.run.key)
+                st = done_elsewhere(p)
+                if st is not None:
+                    store.add_experiment(p.run.key, experiment.name, p.run.label,
+                                         p.run.params, p.run.group)
+                    store.release(p.run.key)
+                    held.discard(p.run.key)
+                    counts["elsewhere"] += 1
+                    if st == FAILED:
+                        counts[FAILED] += 1
+                    continue
+                prog.update(force=True)
+                in_flight[submit(p)] = p
+                busy = True
+            for f in [f for f in in_flight if f.done()]:
+                p = in_flight.pop(f)
+                try:
+                    result = f.result()
+                except Exception as exc:  # the worker process itself died
+                    result = {"status": FAILED, "files": {},
+                              "reason": f"worker error: {type(exc).__name__}: {exc}".splitlines()[0]}
+                status = _finish(store, experiment, p, result)
+                store.release(p.run.key)
+                held.discard(p.run.key)
+                record(p, status)
+                busy = True
+            if waiting and time.monotonic() - last_wait_check > 0.5:
+                last_wait_check = time.monotonic()
+                free = [p for p in waiting if not store.claimed_by_other(p.run.key)]
+                for p in free:
+                    waiting.remove(p)
+                queue = free + queue  # claimed again, and skipped if it is done
+            if not busy:
+                prog.update()
+                time.sleep(0.1)
+    except BaseException:  # Ctrl-C / SIGTERM / full disk: unfinished runs stay pending
         if pool is not None:
             _terminate_workers(pool)
             pool.shutdown(wait=False, cancel_futures=True)
             pool = None
         raise
     finally:
+        stop.set()
+        for key in list(held):
+            store.release(key)
         prog.close()
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
@@ -169,27 +340,6 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
     return counts
 
 
-def _as_completed(todo: list[Planned], submit, idle=None):
-    """Submit every run, then yield (planned, result) as each finishes; a worker that died
-    gives a failed result with the reason."""
-    pending = {submit(p): p for p in todo}
-    while pending:
-        done = [f for f in pending if f.done()]
-        if not done:
-            if idle is not None:
-                idle()
-            time.sleep(0.1)
-            continue
-        for f in done:
-            p = pending.pop(f)
-            try:
-                result = f.result()
-            except Exception as exc:  # the worker process itself died
-                result = {"status": FAILED, "files": {},
-                          "reason": f"worker error: {type(exc).__name__}: {exc}".splitlines()[0]}
-            yield p, result
-
-
 def analyse_runs(store: ResultStore, experiment: Experiment, force: bool = False) -> dict:
     """The analysis stage: recompute metrics.json of the experiment's stored runs whose
     metrics were written by other analysis code (or are missing). Never simulates.
@@ -198,7 +348,9 @@ def analyse_runs(store: ResultStore, experiment: Experiment, force: bool = False
     counts = {"current": 0, "recomputed": 0, "failed": 0, "missing": 0}
     for run in experiment.runs:
         d = store.run_dir(run.key)
-        if store.status(run.key) == PENDING or not (d / TIMESERIES).is_file():
+        # pending, corrupt (redone by the next sweep) or being run by another sweep: skipped
+        if store.status(run.key) not in (COMPLETED, FAILED) or not (d / TIMESERIES).is_file() \
+                or not store.claim(run.key):
             counts["missing"] += 1
             continue
         try:
@@ -207,9 +359,13 @@ def analyse_runs(store: ResultStore, experiment: Experiment, force: bool = False
                 recomputed = True
             else:
                 _, recomputed = ensure_metrics(d)
+        except OSError:
+            raise  # a full or read-only disk is the command's error, not the run's
         except Exception as exc:  # an analysis problem is recorded, the run is kept
             store.record_analysis_error(run.key, exc)
             counts["failed"] += 1
             continue
+        finally:
+            store.release(run.key)
         counts["recomputed" if recomputed else "current"] += 1
     return counts

@@ -226,12 +226,13 @@ def _impact(cfg: dict, case: Case, ts: pd.DataFrame) -> dict | None:
     return out
 
 
-def _applicable_reference(name: str, n2: float, strict: bool, skipped: dict):
+def _applicable_reference(name: str, n2: float, strict: bool, skipped: dict,
+                          downstream_depth: float = 0.0):
     """The reference series ``name`` when its conventions fit a run of aspect ratio n2;
     otherwise None with the reason in ``skipped`` (or the mismatch raised when ``strict``)."""
     ref = load_reference(name)
     try:
-        check_conventions(ref, n2)
+        check_conventions(ref, n2, downstream_depth=downstream_depth)
     except ReferenceMismatchError as exc:
         if strict:
             raise
@@ -255,7 +256,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     geom = column_geometry(cfg, cfg_path)
     a, H0, g, n2 = geom.a, geom.H0, geom.g, geom.n2
     case = case_of(cfg, cfg_path)
-    h1 = float(cfg.get("downstream_depth", 0.0) or 0.0)
+    h1 = rundir.require_float(cfg, "downstream_depth", cfg_path) if "downstream_depth" in cfg else 0.0
 
     # which references: the case's declared ones, or the one requested by name
     skipped: dict[str, str] = {}
@@ -323,7 +324,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     }
 
     for name in front_names:
-        ref = _applicable_reference(name, n2, strict, result["skipped"])
+        ref = _applicable_reference(name, n2, strict, result["skipped"], h1)
         if ref is None:
             continue
         result["front"][name] = {
@@ -335,7 +336,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         }
 
     for name in height_names:
-        ref = _applicable_reference(name, n2, strict, result["skipped"])
+        ref = _applicable_reference(name, n2, strict, result["skipped"], h1)
         if ref is None:
             continue
         if "column_height_m" not in ts.columns:
@@ -381,7 +382,8 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         result["summary"]["probe_rms_u_m_per_s"] = imp["velocity"].get("rms_m_per_s")
 
     result = _jsonable(result)
-    _write_json_atomic(run_dir / "metrics.json", result)
+    _write_json_atomic(run_dir / rundir.METRICS, result)
+    rundir.update_marker(run_dir, [rundir.METRICS])  # a marked run vouches for its metrics
     return result
 
 
@@ -502,6 +504,8 @@ def format_table(metrics: dict) -> str:
 def main_compare(run_dir, reference: str | None = None) -> int:
     """CLI entry: compare, print the table; 0 on success, 2 with a one-line error."""
     try:
+        if (Path(run_dir) / rundir.MARKER).exists():  # a cached run: only what its marker vouches for
+            rundir.verify_marker(run_dir)
         result = compare_run(run_dir, reference)
     except (RunDirError, UnknownReferenceError, ReferenceMismatchError,
             FileNotFoundError) as exc:
