@@ -14,7 +14,7 @@ import threading
 from pathlib import Path
 
 from .harness import cli as harness_cli
-from .harness.bench import DEFAULT_CASES, bench_case
+from .harness.bench import DEFAULT_CASES, bench_compare, combinations, format_rows
 from .harness.cost import particle_limit
 from .harness.cli import UsageError, _int_in, add_max_particles
 from .harness.experiments import available_experiments, load_experiment
@@ -22,6 +22,7 @@ from .io.atomic import OutputError, prepare_dir
 from .io.runner import collect_warnings, is_run_dir, run_to_directory, warnings_note
 from .solver.cases import CASES
 from .solver.config import ConfigError, field_docs, parse_set, resolve
+from .solver.execution import Execution
 from .solver.fronts import FRONT_ESTIMATORS
 from .solver.geometry import ParticleLimitError, check_particle_limit
 from .solver.kernels import KERNELS, make_kernel
@@ -66,7 +67,8 @@ def cmd_run(args) -> int:
                              "refusing to replace it")
     prepare_dir(out.parent, "--out", create=False)  # writable: fail before simulating
 
-    meta = run_to_directory(cfg, out, progress=None, replace=args.replace)
+    execution = Execution.from_env(args.backend, args.threads)
+    meta = run_to_directory(cfg, out, progress=None, replace=args.replace, execution=execution)
     print(f"{cfg.case}: {meta['status']} - {meta['n_fluid']} fluid + {meta['n_wall']} wall particles, "
           f"{meta['n_steps']} steps in {meta['wall_time_s']:.1f} s "
           f"({meta['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s) -> {args.out}")
@@ -131,15 +133,21 @@ def cmd_bench(args) -> int:
     for case, dx in cases:  # validate every case (and its size) before timing any
         values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
         _check_size(resolve(case, {**values, **overrides}), args)
+    if args.repeat < 1:
+        raise UsageError("--repeat must be >= 1")
+    backends = [args.backend] if args.backend else None
+    threads = [args.threads] if args.threads is not None else None
+    executions = combinations(backends, threads)
+    for ex in executions:
+        Execution(ex.backend, ex.threads)  # bad values fail before anything runs
     for case, dx in cases:
-        row = bench_case(case, dx, steps=args.steps, overrides=overrides)
+        rows = bench_compare(case, dx, steps=args.steps, overrides=overrides,
+                             executions=executions, repeat=args.repeat, isolate=args.isolate)
         if args.json:
-            print(json.dumps(row), flush=True)
+            for row in rows:
+                print(json.dumps(row), flush=True)
         else:
-            print(f"{row['case']} dx={row['dx']:g} m: {row['n_particles']} particles, "
-                  f"{row['step_time_ms']:.1f} ms/step, "
-                  f"{row['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s, "
-                  f"peak RSS {row['peak_rss_mb']:.0f} MB", flush=True)
+            print(format_rows(rows, args.isolate), flush=True)
     return 0
 
 
@@ -171,6 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--replace", action="store_true",
                    help="replace the earlier run in --out (only a folder holding a sphval run)")
     add_max_particles(r)
+    _execution_options(r)
     r.set_defaults(func=cmd_run)
 
     ls = sub.add_parser("list", help="cases, kernels, models, estimators and configuration keys")
@@ -192,10 +201,22 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--json", action="store_true", help="one JSON object per line")
     add_max_particles(b)
+    b.add_argument("--repeat", type=int, default=3,
+                   help="interleaved repeats per combination; medians are reported (default 3)")
+    b.add_argument("--isolate", action="store_true",
+                   help="each run in its own process (its own peak RSS and JIT load time)")
+    b.add_argument("--backend", choices=("numba", "numpy"), default=None,
+                   help="only this backend (default: both, side by side)")
+    b.add_argument("--threads", type=int, default=None,
+                   help="only this thread count for numba (default: 1 and all cores; 0 = all)")
     b.set_defaults(func=cmd_bench)
 
     harness_cli.add_commands(sub)
     return p
+
+
+def _execution_options(parser) -> None:
+    harness_cli.add_execution_options(parser)
 
 
 def _interrupt(signum, frame):

@@ -150,13 +150,15 @@ def report_verdict(experiment: Experiment, results="results") -> dict | None:
 
 
 def run_check(name: str, results="results", jobs: int | None = None,
-              progress: bool | None = None, max_particles: int | None = None) -> int:
+              progress: bool | None = None, max_particles: int | None = None,
+              backend: str | None = None, threads: int | None = None) -> int:
     from .sweep import plan
 
     exp = load_experiment(name)  # validates the [check] table (types and ranges) too
     plan(exp, ResultStore(results), max_particles=max_particles)  # size: before writing
     prepare_dir(results, "--results")
-    run_sweep(exp, results, jobs=jobs, progress=progress, max_particles=max_particles)
+    run_sweep(exp, results, jobs=jobs, progress=progress, max_particles=max_particles,
+              backend=backend, threads=threads)
     passed, text = evaluate(exp, results)
     print(text)
     return 0 if passed else 1

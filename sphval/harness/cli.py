@@ -17,7 +17,7 @@ from ..solver.config import ConfigError
 from .cache import ResultStore
 from .check import report_verdict, run_check
 from .experiments import load_experiment
-from .sweep import analyse_runs, check_scheduler, format_plan, plan, run_sweep
+from .sweep import analyse_runs, check_scheduler, format_plan, job_execution, plan, run_sweep
 
 DEFAULT_RESULTS = "results"
 DEFAULT_REPORTS = "reports"
@@ -68,9 +68,15 @@ def cmd_sweep(args) -> int:
     jobs = args.jobs
     if args.dry_run:
         _results_dir(args.results, create=False)
+        jobs = jobs or os.cpu_count() or 1
         planned = plan(exp, ResultStore(args.results), force=args.force,
                        retry_failed=args.retry_failed, max_particles=args.max_particles)
-        print(format_plan(exp, planned, jobs or os.cpu_count() or 1))
+        n_todo = max(sum(p.todo for p in planned), 1)
+        execution = job_execution(min(jobs, n_todo), args.backend, args.threads)
+        planned = plan(exp, ResultStore(args.results), force=args.force,
+                       retry_failed=args.retry_failed, max_particles=args.max_particles,
+                       execution=execution)
+        print(format_plan(exp, planned, jobs))
         return 0
     if args.scheduler:
         try:  # fail before anything is written if the optional dask extra is missing
@@ -82,7 +88,8 @@ def cmd_sweep(args) -> int:
     plan(exp, ResultStore(args.results), max_particles=args.max_particles)
     _results_dir(args.results, create=True)
     counts = run_sweep(exp, args.results, jobs=jobs, scheduler=args.scheduler, force=args.force,
-                       retry_failed=args.retry_failed, max_particles=args.max_particles)
+                       retry_failed=args.retry_failed, max_particles=args.max_particles,
+                       backend=args.backend, threads=args.threads)
     extra = "".join(f", {counts[k]} {what}" for k, what in
                     (("corrupt", "corrupt (redone)"), ("elsewhere", "by another sweep"))
                     if counts.get(k))
@@ -113,7 +120,8 @@ def cmd_analyse(args) -> int:
 
 def cmd_check(args) -> int:
     return run_check(args.experiment, args.results, jobs=args.jobs,
-                     max_particles=args.max_particles)
+                     max_particles=args.max_particles, backend=args.backend,
+                     threads=args.threads)
 
 
 def cmd_report(args) -> int:
@@ -140,6 +148,26 @@ def _verdict_of(name: str, results):
     except ConfigError:
         return None
     return report_verdict(exp, results)
+
+
+def add_execution_options(parser) -> None:
+    """--backend and --threads: how runs execute (not physics: not in the cache key)."""
+    parser.add_argument("--backend", choices=("numba", "numpy"), default=None,
+                        help="numba (compiled, parallel; default) or numpy (the readable "
+                             "reference); default: $SPHVAL_BACKEND or numba")
+    parser.add_argument("--threads", type=_non_negative_int, default=None,
+                        help="threads per run (numba; 0 = all cores); default: $SPHVAL_THREADS, "
+                             "or the cores divided among the sweep's jobs")
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
 
 
 def _int_in(lo: int, hi: int):
@@ -176,6 +204,7 @@ def add_commands(subparsers) -> None:
     s.add_argument("--force", action="store_true", help="rerun every run, cached or not")
     s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed")
     s.add_argument("--no-report", action="store_true", help="do not build the report at the end")
+    add_execution_options(s)
     add_max_particles(s)
     s.set_defaults(func=cmd_sweep)
 
@@ -191,6 +220,7 @@ def add_commands(subparsers) -> None:
     c.add_argument("experiment", metavar="NAME", help="experiment with a [check] table, e.g. ci")
     c.add_argument("--results", default=DEFAULT_RESULTS)
     c.add_argument("--jobs", type=_positive_int, default=None)
+    add_execution_options(c)
     add_max_particles(c)
     c.set_defaults(func=cmd_check)
 

@@ -13,25 +13,51 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..solver.config import SimConfig
+from ..solver.execution import Execution
 from ..solver.config import ConfigError
 from ..solver.geometry import DEFAULT_MAX_PARTICLES, estimate_particle_count
 from ..solver.simulation import kernel_for
+
+# numba backend, one thread, whole runs (rebuilds, sampling, output included), particle-steps
+# per CPU-second of the time loop, default scheme, measured on the 2-core reference VM:
+# dry-bed-1 a/20 to 0.22 s 1.70e6, a/40 1.29e6, a/100 (1 mm, to 0.05 s, 2 threads) 1.27e6;
+# column-3d 0.04 m to 0.4 s 0.98e6, 0.02 m to 0.08 s 0.65e6, 0.01 m 0.37e6 (5 steps of bench:
+# the run to 1 s was out of reach here). Per CPU-second because the VM was shared (load 7-10
+# on 2 cores): wall-clock rates were 2.5-4.5x lower and say more about the load than the code.
+NUMBA_RATES_2D = ((1.8e3, 1.70e6), (5.1e3, 1.29e6), (2.5e4, 1.27e6))
+NUMBA_RATES_3D = ((1.0e4, 0.98e6), (4.3e4, 0.65e6), (2.2e5, 0.35e6))
+# 2 threads vs 1: the CPU time per step was the same (18.5 vs 20.4 ms at 1 mm), so the loss is
+# the serial part (the NumPy per-step work and the counting sorts, ~7 % of a step in the
+# profile): Amdahl gives 0.93 on 2 cores; 0.9 is used. Not measured in wall time (no core
+# was free on the shared VM).
+NUMBA_PARALLEL_EFFICIENCY = 0.9
 
 # Measured throughput, particle-steps per second on one core of the reference machine
 # (2-core x86 VM, sphval 0.1.0, default scheme; whole runs with the other core busy, so
 # pair rebuilds, sampling and output are included: ~20-30 % below `sphval bench`), as
 # (particles, rate) per dimension. Throughput falls with size (cache misses; in 3D each
 # particle has ~4x the neighbours of 2D). Estimates interpolate log-log, clamped at the ends.
+#
+# "numba": the compiled backend, per thread (NUMBA_RATES_* above).
 MEASURED_RATES = {
-    2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
-    3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
+    "numpy": {
+        2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
+        3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
+    },
+    "numba": {
+        2: NUMBA_RATES_2D,
+        3: NUMBA_RATES_3D,
+    },
 }
+# a numba run on T threads runs at T x PARALLEL_EFFICIENCY x its one-thread rate
+PARALLEL_EFFICIENCY = NUMBA_PARALLEL_EFFICIENCY
 MEASURED_REACH = 3.0  # kernel support over dx of the measured runs (Wendland C2: 2 x 1.5)
 
 
-def nominal_rate(dim: int, n_particles: float) -> float:
-    """Expected particle-steps/s for a run of ``n_particles`` in ``dim`` dimensions."""
-    table = MEASURED_RATES[3 if dim == 3 else 2]
+def nominal_rate(dim: int, n_particles: float, backend: str = "numba") -> float:
+    """Expected particle-steps/s of one thread for a run of ``n_particles`` in ``dim``
+    dimensions on ``backend``."""
+    table = MEASURED_RATES[backend][3 if dim == 3 else 2]
     n = np.log([p for p, _ in table])
     r = np.log([q for _, q in table])
     return float(np.exp(np.interp(np.log(max(n_particles, 1.0)), n, r)))
@@ -75,6 +101,8 @@ class Estimate:
     steps: int
     dim: int = 2
     reach: float = MEASURED_REACH  # kernel support radius over dx
+    backend: str = "numba"
+    threads: int = 1
 
     @property
     def particle_steps(self) -> float:
@@ -86,11 +114,18 @@ class Estimate:
 
     @property
     def rate(self) -> float:
-        """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)."""
-        return nominal_rate(self.dim, self.n_fluid + self.n_wall) * (MEASURED_REACH / self.reach) ** self.dim
+        """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)
+        and, for numba on several threads, by threads x PARALLEL_EFFICIENCY."""
+        one = nominal_rate(self.dim, self.n_fluid + self.n_wall, self.backend) \
+            * (MEASURED_REACH / self.reach) ** self.dim
+        if self.backend == "numba" and self.threads > 1:
+            return one * self.threads * PARALLEL_EFFICIENCY
+        return one
 
 
-def estimate(cfg: SimConfig) -> Estimate:
+def estimate(cfg: SimConfig, execution: Execution | None = None) -> Estimate:
+    execution = execution or Execution.from_env()
     nf, nw = estimate_particles(cfg)
     reach = kernel_for(cfg).support * cfg.h_over_dx
-    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach)
+    return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach, execution.backend,
+                    execution.n_threads)

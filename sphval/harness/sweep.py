@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 from ..io.rundir import TIMESERIES
 from ..solver.config import ConfigError
+from ..solver.execution import Execution, available_cores
 from ..validation.compare import compare_run, ensure_metrics
 from .cache import (COMPLETED, CORRUPT, FAILED, LOCK_REFRESH_S, MARKER, PENDING,
                     ResultStore)
@@ -39,7 +40,8 @@ class Planned:
 
 
 def plan(experiment: Experiment, store: ResultStore, force: bool = False,
-         retry_failed: bool = False, max_particles: int | None = None) -> list[Planned]:
+         retry_failed: bool = False, max_particles: int | None = None,
+         execution: Execution | None = None) -> list[Planned]:
     """Each run's cached state, estimate and whether it is to run. Raises ConfigError
     (before anything is allocated or written) if a run exceeds the particle limit."""
     from ..solver.geometry import ParticleLimitError, check_particle_limit
@@ -53,7 +55,7 @@ def plan(experiment: Experiment, store: ResultStore, force: bool = False,
             raise ConfigError(str(exc)) from None
         state = store.status(run.key)
         todo = force or state in (PENDING, CORRUPT) or (state == FAILED and retry_failed)
-        out.append(Planned(run, state, estimate(run.cfg), todo))
+        out.append(Planned(run, state, estimate(run.cfg, execution), todo))
     return out
 
 
@@ -76,7 +78,9 @@ def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> st
     wall = max(total / max(jobs, 1), longest)
     lines.append(f"to run: {len(todo)} of {len(planned)} "
                  f"({sum(p.est.particle_steps for p in todo) / 1e6:.1f} M particle-steps, "
-                 f"~{_fmt_seconds(total)} of CPU at the measured throughput (sphval.harness.cost.MEASURED_RATES), "
+                 f"~{_fmt_seconds(sum(p.est.seconds * p.est.threads for p in todo))} of CPU at the measured "
+                 f"throughput (sphval.harness.cost.MEASURED_RATES, {todo[0].est.backend if todo else '-'} backend, "
+                 f"{todo[0].est.threads if todo else 1} thread(s) per run), "
                  f"~{_fmt_seconds(wall)} with {jobs} job{'s' if jobs != 1 else ''})")
     return "\n".join(lines)
 
@@ -188,6 +192,17 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
     return result["status"]
 
 
+def job_execution(jobs: int, backend: str | None = None, threads: int | None = None,
+                  cores: int | None = None) -> Execution:
+    """The execution of each of ``jobs`` local jobs: ``threads`` if given, else
+    max(1, cores // jobs), so that jobs x threads never oversubscribes the machine."""
+    cores = cores or available_cores()
+    base = Execution.from_env(backend=backend, threads=threads)
+    if threads is None:
+        base = Execution(base.backend, max(1, cores // max(jobs, 1)))
+    return base
+
+
 def _heartbeat(store: ResultStore, held: set, stop) -> None:
     """Refresh the mtime of this sweep's locks so other sweeps see them as live."""
     while not stop.wait(LOCK_REFRESH_S):
@@ -200,8 +215,12 @@ def _heartbeat(store: ResultStore, held: set, stop) -> None:
 
 def run_sweep(experiment: Experiment, results="results", jobs: int | None = None,
               scheduler: str | None = None, force: bool = False, retry_failed: bool = False,
-              progress: bool | None = None, log=None, max_particles: int | None = None) -> dict:
+              progress: bool | None = None, log=None, max_particles: int | None = None,
+              backend: str | None = None, threads: int | None = None) -> dict:
     """Run every run of ``experiment`` that is not cached; returns counts per outcome.
+
+    ``backend``/``threads``: the execution of every run (default: the environment, and
+    the cores divided among the local jobs; on a Dask cluster each worker's own cores).
 
     Each run is claimed with a lock file before it starts (:meth:`ResultStore.claim`), so
     sweeps running at the same time into one results folder share the work: a run another
@@ -235,6 +254,11 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
 
     prog = SweepProgress(experiment.name, todo, jobs if not scheduler else len(todo),
                          enabled=progress)
+    if scheduler:
+        ex = None if backend is None and threads is None else \
+            {"backend": Execution.from_env(backend=backend).backend, "threads": threads or 0}
+    else:
+        ex = job_execution(min(jobs, len(todo)), backend, threads).to_dict()
     held: set[str] = set()
     stop = threading.Event()
     beat = threading.Thread(target=_heartbeat, args=(store, held, stop), daemon=True,
@@ -263,16 +287,16 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
     try:
         if client is not None:
             limit = len(todo)
-            submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label,  # noqa: E731
+            submit = lambda p: client.submit(simulate_run, p.run.cfg.to_dict(), p.run.label, ex,  # noqa: E731
                                              key=f"sphval-{p.run.key}-{os.getpid()}", pure=False)
         elif jobs > 1 and len(todo) > 1:
             limit = min(jobs, len(todo))
             pool = ProcessPoolExecutor(max_workers=limit, mp_context=mp.get_context("spawn"),
                                        initializer=_exit_when_orphaned)
-            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
+            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label, ex)  # noqa: E731
         else:
             limit = 1  # in-process, one at a time (the call runs inside submit)
-            submit = lambda p: _Result(simulate_run, p.run.cfg.to_dict(), p.run.label)  # noqa: E731
+            submit = lambda p: _Result(simulate_run, p.run.cfg.to_dict(), p.run.label, ex)  # noqa: E731
 
         queue = list(todo)
         waiting: list[Planned] = []  # claimed by another live sweep

@@ -15,6 +15,7 @@ from pathlib import Path
 from ..io.rundir import COMPLETED, ERROR, FAILED
 from ..io.runner import run_to_directory
 from ..solver.config import from_dict
+from ..solver.execution import Execution
 
 _WATCHER = "sphval-parent-watch"  # name of the thread that watches a worker's parent
 
@@ -50,8 +51,11 @@ def _terminate_workers(pool) -> None:
         proc.terminate()
 
 
-def simulate_run(cfg_dict: dict, label: str) -> dict:
+def simulate_run(cfg_dict: dict, label: str, execution: dict | None = None) -> dict:
     """Simulate one configuration; return status and every file of its run directory.
+
+    ``execution``: backend and threads (:class:`~sphval.solver.execution.Execution` as a
+    dict; None: the worker's environment). It is recorded in meta.json, not in the key.
 
     Never raises for a solver problem: an exception is returned as a failed run with its
     traceback in ``error.txt``.
@@ -64,7 +68,8 @@ def simulate_run(cfg_dict: dict, label: str) -> dict:
         status, reason, meta = FAILED, None, {}
         try:
             cfg = from_dict(cfg_dict)
-            meta = run_to_directory(cfg, out, progress=False, label=label)
+            meta = run_to_directory(cfg, out, progress=False, label=label,
+                                    execution=Execution.from_dict(execution))
             status = COMPLETED if meta.get("status") == "completed" else FAILED
             reason = meta.get("reason")
             if status == FAILED and not reason:

@@ -22,6 +22,7 @@ import scipy
 from .. import __version__
 from .atomic import replace_dir, write_atomic, write_text_atomic
 from ..solver.config import SimConfig
+from ..solver.execution import Execution
 from ..solver.simulation import Progress, SimulationResult, simulate
 
 
@@ -108,12 +109,15 @@ def result_meta(result: SimulationResult) -> dict:
         "n_pair_builds": result.n_pair_builds,
         "t_reached_s": result.final_state.t,
         "wall_time_s": result.wall_time_s,
+        "cpu_time_s": result.cpu_time_s,  # process CPU time of the time loop, all threads
         "particle_steps_per_s": result.particle_steps_per_s,
         "dt_limit_counts": result.dt_limit_counts,
         "status": result.status,
         "reason": result.reason,
         "front_estimator": result.config.front_estimator,
         "max_escaped": int(max((r["escaped"] for r in result.rows), default=0)),
+        # how it ran, not what it computed (not in config.json, not in the cache key)
+        "execution": result.execution,
         "total_reflections": int(result.rows[-1]["reflections"]) if result.rows else 0,
     })
     return meta
@@ -166,7 +170,8 @@ def is_run_dir(path) -> bool:
 
 
 def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
-                     label: str | None = None, replace: bool = False) -> dict:
+                     label: str | None = None, replace: bool = False,
+                     execution: Execution | None = None) -> dict:
     """Simulate ``cfg`` and write its run directory; returns meta.json's content.
 
     The directory is built in a hidden sibling and renamed to ``out_dir`` only when every
@@ -190,7 +195,8 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
 
         prog = Progress(cfg.t_end, label or cfg.case, enabled=progress)
         with collect_warnings() as caught:
-            result = simulate(cfg, on_snapshot=on_snapshot, progress=prog)
+            result = simulate(cfg, on_snapshot=on_snapshot, progress=prog,
+                              execution=execution)
         if vtk_times:
             write_pvd(snaps, vtk_times)
         frame = pd.DataFrame(result.rows)
