@@ -15,7 +15,7 @@ from pathlib import Path
 from ..io.atomic import OutputError, check_slug, prepare_dir
 from ..solver.config import ConfigError
 from .cache import ResultStore
-from .check import run_check
+from .check import report_verdict, run_check
 from .experiments import load_experiment
 from .sweep import analyse_runs, check_scheduler, format_plan, job_execution, plan, run_sweep
 
@@ -52,12 +52,13 @@ def _results_dir(path, create: bool) -> Path:
     return prepare_dir(p, "--results")
 
 
-def _build_report(experiment_name: str, results, out_dir):
+def _build_report(experiment_name: str, results, out_dir, verdict=None):
     """sphval.report.build_report, imported here because the report stage (matplotlib)
-    takes a second to import and only the commands that build a report need it."""
+    takes a second to import and only the commands that build a report need it.
+    ``verdict``: the experiment's [check] gate (:func:`~sphval.harness.check.report_verdict`)."""
     from ..report import build_report
 
-    return build_report(experiment_name, results, out_dir)
+    return build_report(experiment_name, results, out_dir, verdict=verdict)
 
 
 def cmd_sweep(args) -> int:
@@ -97,7 +98,8 @@ def cmd_sweep(args) -> int:
           f"{Path(args.results) / 'index.csv'}")
     if not args.no_report:
         try:
-            path = _build_report(exp.name, args.results, _report_out(None))
+            path = _build_report(exp.name, args.results, _report_out(None),
+                                 verdict=report_verdict(exp, args.results))
         except Exception as exc:  # the results are cached; a report problem is reported
             print(f"report: {type(exc).__name__}: {exc}".splitlines()[0], file=sys.stderr)
             return 1
@@ -132,9 +134,20 @@ def cmd_report(args) -> int:
         raise OutputError(f"no experiment {args.experiment!r} in {str(results)!r} (swept there: "
                           f"{', '.join(swept) or 'none'}); run `sphval sweep {args.experiment}` first")
     out = prepare_dir(_report_out(args.out), "--out")
-    path = _build_report(args.experiment, results, out)
+    path = _build_report(args.experiment, results, out,
+                         verdict=_verdict_of(args.experiment, results))
     print(path)
     return 0
+
+
+def _verdict_of(name: str, results):
+    """The [check] gate of a shipped experiment for the report; None for an experiment
+    without a [check] table or one that is only in the cache (no file of that name)."""
+    try:
+        exp = load_experiment(name)
+    except ConfigError:
+        return None
+    return report_verdict(exp, results)
 
 
 def add_execution_options(parser) -> None:
