@@ -18,7 +18,7 @@ from ..validation.nondim import impact_pressure, impact_time
 from ..validation.pressure import LOWPASS_HZ, LOWPASS_ORDER, lowpass
 from ..validation.reference import LOBOVSKY_H_M, load_reference
 from .data import Run
-from .figures import FigureWriter, style
+from .figures.common import FigureWriter, style
 from .html import Table, esc, figure_html, num
 
 __all__ = ["pressure_section"]
