@@ -26,11 +26,19 @@ Identical runs (same cache key) produced by two groups are run once.
 from __future__ import annotations
 
 import itertools
+import math
 import sys
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
+try:
+    from importlib.resources.abc import Traversable
+except ImportError:  # Python 3.10
+    from importlib.abc import Traversable
+
+from ..io.atomic import is_slug
 from ..solver.config import FIELDS, SCHEMES, ConfigError, SimConfig, resolve
 from .cache import run_key
 
@@ -39,13 +47,18 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
+#: The shipped experiments: package data ``sphval/experiments/*.toml`` (see pyproject.toml),
+#: read through importlib.resources so that an installed wheel finds them from any folder.
+EXPERIMENTS_DIR: Traversable = resources.files("sphval").joinpath("experiments")
 
 TOP_LEVEL_KEYS = ("name", "description", "base", "groups", "product", "zip", "check")
 GROUP_KEYS = ("label", "description", "base", "product", "zip")
 # [check] keys read by sphval.harness.check (value types)
 CHECK_KEYS = {"max_escaped": int, "t_max_T": float, "n_grid": int,
               "max_front_rms_Z_shifted": float, "require_decreasing": bool}
+# allowed ranges of the numeric [check] values (closed), checked when the file is loaded
+CHECK_RANGES = {"max_escaped": (0, 10**9), "t_max_T": (1e-6, 1e3), "n_grid": (2, 10**6),
+                "max_front_rms_Z_shifted": (1e-9, 1e3)}
 
 
 @dataclass(frozen=True)
@@ -63,7 +76,7 @@ class RunSpec:
 class Experiment:
     name: str
     description: str
-    path: Path | None
+    path: Traversable | None  # the TOML file (a Path on disk), None for an inline experiment
     runs: tuple  # of RunSpec, in file order, duplicates removed
     check: dict = field(default_factory=dict)
 
@@ -152,6 +165,11 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     exp_name = data.get("name", name)
     if not isinstance(exp_name, str) or not exp_name.strip():
         raise ConfigError(f"{where}: 'name' must be a non-empty string")
+    if not is_slug(exp_name):  # it names files: results/experiments/NAME.json, reports/NAME/
+        raise ConfigError(f"{where}: name {exp_name!r} is not a valid experiment name: use "
+                          "1-64 letters, digits, '-', '_' or '.', starting with a letter or "
+                          "digit (no '/', '..' or spaces)" + ("" if "name" in data else
+                                                              "; set name = \"...\" in the file"))
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"{where}: 'description' must be a string")
@@ -167,6 +185,11 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
             and (want is float or float(value).is_integer()))
         if not ok:
             raise ConfigError(f"{where}.check.{key}={value!r} is not a valid {want.__name__}")
+        if key in CHECK_RANGES:
+            lo, hi = CHECK_RANGES[key]
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise ConfigError(f"{where}.check.{key}={value!r} is out of range; allowed "
+                                  f"[{lo:g}, {hi:g}]")
 
     if "groups" in data:
         if "product" in data or "zip" in data:
@@ -201,7 +224,13 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
     resolved = []
     for glabel, values, axis_keys, gwhere in raw:
         values = dict(values)
+        if not values:  # no silent full default preset: a file must say what it runs
+            raise ConfigError(f"{gwhere}: sets no configuration value, so it would run the "
+                              "whole default preset; give [base] (e.g. case = \"dry-bed-1\", "
+                              "dx, t_end) or axes")
         case = values.pop("case", FIELDS["case"].default)
+        if not isinstance(case, str):
+            raise ConfigError(f"{gwhere}: case={case!r} is not a case name")
         try:
             cfg = resolve(str(case), values)  # resolve applies values["scheme"], if any
         except ConfigError as exc:
@@ -262,20 +291,23 @@ def parse_experiment(data: dict, name: str, path: Path | None = None) -> Experim
 
 
 def available_experiments() -> list[str]:
+    """Names of the shipped experiments (``sphval/experiments/NAME.toml``)."""
     if not EXPERIMENTS_DIR.is_dir():
         return []
-    return sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml"))
+    return sorted(p.name[:-len(".toml")] for p in EXPERIMENTS_DIR.iterdir()
+                  if p.name.endswith(".toml") and p.is_file())
 
 
-def find_experiment(name_or_path) -> Path:
-    """``experiments/NAME.toml`` in the repository, or a path to a TOML file."""
+def find_experiment(name_or_path) -> Traversable:
+    """A shipped experiment ``NAME`` (``sphval/experiments/NAME.toml``), or a path to a TOML
+    file."""
     text = str(name_or_path)
     p = Path(text)
     if p.suffix == ".toml" or "/" in text or p.is_file():
         if not p.is_file():
             raise ConfigError(f"experiment file not found: {p}")
         return p
-    candidate = EXPERIMENTS_DIR / f"{text}.toml"
+    candidate = EXPERIMENTS_DIR.joinpath(f"{text}.toml")
     if not candidate.is_file():
         names = ", ".join(available_experiments()) or "none"
         raise ConfigError(f"unknown experiment {text!r}; available: {names} (or give a .toml path)")
@@ -286,10 +318,12 @@ def load_experiment(name_or_path) -> Experiment:
     """Load, validate and expand an experiment; raises ConfigError for any bad input."""
     path = find_experiment(name_or_path)
     try:
-        with open(path, "rb") as fh:
+        with path.open("rb") as fh:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML (not UTF-8 text: byte {exc.start})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    return parse_experiment(data, path.stem, path)
+    return parse_experiment(data, Path(path.name).stem, path)

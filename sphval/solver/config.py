@@ -43,7 +43,7 @@ class SimConfig:
     obstacle_x1: float = _f(0.0, "3D only: downstream face of the column [m]")
     obstacle_y0: float = _f(0.0, "3D only: side face of the column nearer y = 0 [m]")
     obstacle_y1: float = _f(0.0, "3D only: other side face of the column [m]")
-    obstacle_height: float = _f(0.0, "3D only: height of the column [m] (0 = as tall as the tank walls)")
+    obstacle_height: float = _f(0.0, "3D only: height of the obstacle's top face [m] (0 = as tall as the tank walls: a column)")
 
     # --- discretisation -----------------------------------------------------------------
     dx: float = _f(0.0025, "initial particle spacing [m] (paper: 0.001)")
@@ -100,6 +100,11 @@ class SimConfig:
     probe_x: float = _f(-1.0, "velocity probe position x [m] (negative: no probe)")
     probe_y: float = _f(0.0, "velocity probe position y [m] (3D: across the tank; 2D: height)")
     probe_z: float = _f(0.0, "3D only: velocity probe height [m]")
+    pressure_probes: str = _f("", "pressure probes 'NAME:x:z,...' (2D) or 'NAME:x:y:z,...' (3D) [m], written to probes.csv (see sphval.solver.probes)")
+    level_probes: str = _f("", "water-level gauges 'x1,x2,...' (2D) or 'x:y,...' (3D) [m], written to probes.csv")
+    probe_rate: float = _f(2000.0, "sampling rate of probes.csv [Hz] (values linearly interpolated between the steps bracketing each sample time)")
+    pressure_probe_offset: float = _f(1.0, "a pressure probe on a wall is evaluated this far into the fluid along the wall normal [units of h]")
+    probe_min_fill: float = _f(0.1, "a pressure probe is missing (empty) where the fluid fills less of its kernel support: sum over fluid of V_b W < this")
 
     # -- derived quantities ---------------------------------------------------------------
     @property
@@ -199,10 +204,18 @@ def coerce(key: str, value: Any) -> Any:
     if key not in FIELDS:
         raise ConfigError(f"unknown configuration key {key!r}; run `sphval list` for the allowed keys")
     default = FIELDS[key].default
+    if isinstance(value, bool) and not isinstance(default, bool):
+        # TOML `dx = true` would otherwise be taken as 1.0
+        raise ConfigError(f"{key}={value!r} is not a valid {type(default).__name__}")
     try:
         if isinstance(default, bool):
             if isinstance(value, str):
-                return value.strip().lower() in ("1", "true", "yes", "on")
+                text = value.strip().lower()
+                if text not in ("1", "true", "yes", "on", "0", "false", "no", "off"):
+                    raise ValueError
+                return text in ("1", "true", "yes", "on")
+            if not isinstance(value, (bool, int)):
+                raise ValueError
             return bool(value)
         if isinstance(default, int):
             if isinstance(value, float) and not value.is_integer():
@@ -213,9 +226,13 @@ def coerce(key: str, value: Any) -> Any:
         if isinstance(default, tuple):
             if isinstance(value, str):
                 value = [v for v in value.replace(";", ",").split(",") if v.strip()]
+            if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) for v in value):
+                raise ValueError
             return tuple(float(v) for v in value)
-        return str(value)
-    except (TypeError, ValueError):
+        if not isinstance(value, str):
+            raise ValueError  # a name (kernel, case, ...) must be text
+        return value
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(f"{key}={value!r} is not a valid {type(default).__name__}") from None
 
 
@@ -249,6 +266,10 @@ def validate(cfg: SimConfig) -> SimConfig:
         if value not in allowed:
             raise ConfigError(f"{name}={value!r} is not known; allowed: {', '.join(allowed)}{hint}")
 
+    for name, f in FIELDS.items():  # NaN or inf in any number (ranges are checked below)
+        v = getattr(cfg, name)
+        if isinstance(f.default, float) and not math.isfinite(v):
+            raise ConfigError(f"{name}={v!r} is not a finite number")
     choice("case", cfg.case, CASES)
     for selector, (_, registry) in REGISTRIES.items():
         hint = (" (alpha is now av_alpha: set artificial_viscosity=monaghan av_alpha=VALUE)"
@@ -281,7 +302,6 @@ def validate(cfg: SimConfig) -> SimConfig:
     if cfg.gate != "none" and cfg.downstream_depth > 0:
         raise ConfigError(f"gate={cfg.gate!r} with downstream_depth={cfg.downstream_depth}: "
                           "a gate needs a dry bed; allowed downstream_depth = 0")
-    _range("obstacle_height", cfg.obstacle_height, 0.0, 100.0)
     _range("dt", cfg.dt, 0.0, 1.0, lo_open=True)
     _range("cfl", cfg.cfl, 0.0, 1.0, lo_open=True)
     _range("force_cfl", cfg.force_cfl, 0.0, 1.0, lo_open=True)
@@ -292,6 +312,13 @@ def validate(cfg: SimConfig) -> SimConfig:
     _range("density_error_limit", cfg.density_error_limit, 0.0, 10.0, lo_open=True)
     if cfg.front_min_neighbours < 0:
         raise ConfigError(f"front_min_neighbours={cfg.front_min_neighbours} is out of range; allowed >= 0")
+    _range("obstacle_height", cfg.obstacle_height, 0.0, 100.0)
+    _range("probe_rate", cfg.probe_rate, 0.0, 1e7, lo_open=True)
+    _range("pressure_probe_offset", cfg.pressure_probe_offset, 0.0, 4.0)
+    _range("probe_min_fill", cfg.probe_min_fill, 0.0, 1.0, lo_open=True)
+    from .probes import check_probes
+
+    check_probes(cfg)  # the probe lists parse and every point lies in the tank
     if cfg.probe_x >= 0 and cfg.probe_x > cfg.tank_length:
         raise ConfigError(f"probe_x={cfg.probe_x} is outside the tank; allowed [0, {cfg.tank_length}]")
     for t in cfg.snapshot_times:
@@ -341,6 +368,11 @@ def resolve(case: str, overrides: dict[str, Any] | None = None,
         raise ConfigError(f"scheme={scheme!r} is not known; allowed: {', '.join(SCHEMES)}")
     values = dict(CASES[case].defaults)
     values["case"] = case
+    other = overrides.get("case", case)
+    if other != case:
+        # the geometry comes from the preset: a different `case` would relabel it
+        raise ConfigError(f"case={other!r} cannot override the preset {case!r}: give the case "
+                          "itself (`sphval run CASE`, or `case` in an experiment)")
     preset = {k: v for k, v in SCHEMES[scheme].items() if k not in overrides}
     values.update(preset)
     for key, value in overrides.items():

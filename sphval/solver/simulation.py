@@ -36,11 +36,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import SimConfig
+from .backends import make_backend
 from .diagnostics import sample
+from .execution import Execution
 from .geometry import GATE, initial_state, tank_geometry
 from .kernels import make_kernel
-from .neighbours import build_pairs, needs_rebuild
-from .rhs import compute_rates, density_rate
+from .probes import ProbeSampler
 from .walls import (
     WallContext,
     gate_is_clear,
@@ -80,6 +81,9 @@ class SimulationResult:
     kind: np.ndarray
     snapshots_written: list = field(default_factory=list)
     gate_removed_at: float | None = None  # time the gate was cut from the run (None: no gate)
+    execution: dict = field(default_factory=dict)  # backend, threads, jit_s (not physics)
+    cpu_time_s: float = float("nan")  # process CPU time of the time loop (all threads)
+    probes: ProbeSampler | None = None  # the rows of probes.csv
 
     @property
     def particle_steps_per_s(self) -> float:
@@ -160,10 +164,12 @@ class Progress:
 
 
 def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
-             max_steps: int | None = None) -> SimulationResult:
+             max_steps: int | None = None, execution: Execution | None = None) -> SimulationResult:
     """Run ``cfg`` to ``t_end`` (or ``max_steps``); never raises on a blow-up.
 
     ``on_snapshot(index, state, pressure, kind)`` is called at each of ``snapshot_times``.
+    ``execution`` picks the backend and threads (default: :meth:`Execution.from_env`); it
+    changes the order of floating-point sums, not the equations.
     """
     kernel = kernel_for(cfg)
     geom = tank_geometry(cfg)
@@ -180,15 +186,15 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     gate_z0 = state.position[-1][gate].copy()
     gate_x = (cfg.column_width, cfg.column_width + cfg.wall_layers * cfg.dx)
     gate_removed_at = None
-    skin = cfg.skin * cfg.h
-    radius = kernel.support * cfg.h + skin
-    pairs = build_pairs(state.position, nf, radius, n_fixed=n_fixed)
     if gate.size:
         _, _, a0 = gate_lift(cfg, 0.0)
         walls.wall_acceleration[-1][gate - nf] = a0
-    rates = compute_rates(cfg, kernel, pairs, state.position, state.velocity, state.density, mass,
-                          nf, walls)
+    execution = execution or Execution.from_env()
+    backend = make_backend(cfg, kernel, mass, nf, execution, walls=walls, n_fixed=n_fixed)
+    pairs = backend.build_pairs(state.position)
+    rates = backend.compute_rates(pairs, state.position, state.velocity, state.density)
     state.density[nf:] = rates.density[nf:]
+    probes = ProbeSampler(cfg, geom, kernel, mass)
 
     rows = []
     reflections = 0
@@ -199,6 +205,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     next_sample = 0.0
     status, reason = "completed", None
     t0 = time.perf_counter()
+    c0 = time.process_time()
     eps_t = 1e-9 * cfg.t_end
 
     def record():
@@ -223,6 +230,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         if state.t + dt > cfg.t_end:
             dt, dt_limit = cfg.t_end - state.t, "output"
         counts[dt_limit] = counts.get(dt_limit, 0) + 1
+        probes.observe(state.t, dt, state.position, state.density, rates.pressure, kind)
         half = 0.5 * dt
         pos, vel, rho = state.position, state.velocity, state.density
         for d in range(cfg.dim):  # kick (fluid only: walls are fixed)
@@ -232,7 +240,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
             if walls.free_slip is not None:  # a free-slip gate slides: continuity (10) sees
                 for d in range(cfg.dim):  # its neighbours' mean velocity, not its lift
                     vel[d][gate] = rates.velocity[d][gate]
-        rho += dt * density_rate(cfg, rates, vel, mass, nf)
+        rho += dt * backend.density_rate(rates, vel)
         for d in range(cfg.dim):  # drift
             pos[d][:nf] += dt * vel[d][:nf]
         reflections += reflect_tank(pos, vel, nf, geom)
@@ -250,13 +258,14 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                 state.density = rho = rho[:n_fixed].copy()
                 mass, kind = mass[:n_fixed], kind[:n_fixed]
                 walls = wall_context(cfg, init, n_fixed)
+                backend.remove_gate(mass, walls)
+                probes.mass = mass
                 gate = gate[:0]
                 gate_removed_at = state.t + dt
-                pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1, pairs.wall_tree)
-        if needs_rebuild(pairs, pos, skin):
-            pairs = build_pairs(pos, nf, radius, pairs.n_builds + 1, pairs.wall_tree,
-                                n_fixed=n_fixed)
-        rates = compute_rates(cfg, kernel, pairs, pos, vel, rho, mass, nf, walls)
+                pairs = backend.build_pairs(pos, pairs)
+        if backend.needs_rebuild(pairs, pos):
+            pairs = backend.build_pairs(pos, pairs)
+        rates = backend.compute_rates(pairs, pos, vel, rho)
         rho[nf:] = rates.density[nf:]
         for d in range(cfg.dim):  # second kick
             vel[d][:nf] += half * rates.acceleration[d][:nf]
@@ -276,13 +285,18 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
             progress.update(state.t, state.step)
     if status == "completed" and rows[-1]["step"] != state.step:
         record()
+    probes.finish(state.t, state.position, state.density, rates.pressure, kind)
     if progress is not None:
         progress.update(state.t, state.step, force=True)
         progress.close()
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     return SimulationResult(cfg, status, reason, rows, nf, n - nf, state.step, wall,
                             pairs.n_builds, counts, state, mass, kind,
-                            gate_removed_at=gate_removed_at)
+                            gate_removed_at=gate_removed_at,
+                            execution={**execution.to_dict(), "threads": backend.threads,
+                                       "jit_s": backend.jit_s},
+                            cpu_time_s=cpu, probes=probes)
 
 
 def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:

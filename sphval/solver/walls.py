@@ -237,20 +237,22 @@ def reflect_obstacles(position, velocity, n_fluid: int, geom: TankGeometry) -> i
         inside = np.nonzero(box.contains(pos))[0]
         if inside.size == 0:
             continue
-        # penetration depth through each lateral face and through the top (the paper's
-        # column is only as tall as the water, so splash can land on it)
+        # penetration depth through each of the lateral faces, and through the top face of
+        # an obstacle lower than the tank walls (a full-height column has no reachable top)
         depths = []
         for d in range(geom.dim - 1):
             depths.append(pos[d, inside] - box.lo[d])  # through the low face
             depths.append(box.hi[d] - pos[d, inside])  # through the high face
-        depths.append(box.hi[-1] - pos[-1, inside])  # through the top
+        if box.hi[-1] < geom.wall_height:
+            depths.append(np.full(inside.size, np.inf))  # no exit through the floor
+            depths.append(box.hi[-1] - pos[-1, inside])  # through the top face
         depths = np.stack(depths)
         face = np.argmin(depths, axis=0)
         for f in range(depths.shape[0]):
             sel = inside[face == f]
             if sel.size == 0:
                 continue
-            d, high = divmod(f, 2) if f < depths.shape[0] - 1 else (geom.dim - 1, 1)
+            d, high = divmod(f, 2)
             plane = box.hi[d] if high else box.lo[d]
             position[d][sel] = 2.0 * plane - position[d][sel]
             velocity[d][sel] = -velocity[d][sel]

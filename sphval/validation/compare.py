@@ -17,6 +17,9 @@ What is compared:
   ``wet-bed``: the front against Stoker's bore (h1 > 0) or Ritter's front (h1 = 0),
   gate at x0 = a, while the exact front is inside the tank.
 * **estimator spread** -- max minus min Z among the estimators, RMS and max over time.
+* **impact pressures and levels** -- ``probes.csv`` against Lobovsky et al. (2014) or
+  SPHERIC Test 2, as the case declares (``Comparisons.pressure``), when the run's geometry
+  is still the experiment's (:mod:`.pressure`).
 
 A reference whose n^2 differs from the run's is skipped (with the reason recorded) when
 the default set is used, and is an error (:class:`ReferenceMismatchError`) when it was
@@ -43,6 +46,7 @@ from ..io.rundir import RunDirError
 from ..solver.cases import CASES, Case
 from . import impact
 from . import metrics as M
+from . import pressure
 from .curves import column_geometry
 from .analytical import exact_front_position, stoker_state
 from .nondim import (
@@ -226,12 +230,13 @@ def _impact(cfg: dict, case: Case, ts: pd.DataFrame) -> dict | None:
     return out
 
 
-def _applicable_reference(name: str, n2: float, strict: bool, skipped: dict):
+def _applicable_reference(name: str, n2: float, strict: bool, skipped: dict,
+                          downstream_depth: float = 0.0):
     """The reference series ``name`` when its conventions fit a run of aspect ratio n2;
     otherwise None with the reason in ``skipped`` (or the mismatch raised when ``strict``)."""
     ref = load_reference(name)
     try:
-        check_conventions(ref, n2)
+        check_conventions(ref, n2, downstream_depth=downstream_depth)
     except ReferenceMismatchError as exc:
         if strict:
             raise
@@ -255,7 +260,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     geom = column_geometry(cfg, cfg_path)
     a, H0, g, n2 = geom.a, geom.H0, geom.g, geom.n2
     case = case_of(cfg, cfg_path)
-    h1 = float(cfg.get("downstream_depth", 0.0) or 0.0)
+    h1 = rundir.require_float(cfg, "downstream_depth", cfg_path) if "downstream_depth" in cfg else 0.0
 
     # which references: the case's declared ones, or the one requested by name
     skipped: dict[str, str] = {}
@@ -323,7 +328,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     }
 
     for name in front_names:
-        ref = _applicable_reference(name, n2, strict, result["skipped"])
+        ref = _applicable_reference(name, n2, strict, result["skipped"], h1)
         if ref is None:
             continue
         result["front"][name] = {
@@ -335,7 +340,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         }
 
     for name in height_names:
-        ref = _applicable_reference(name, n2, strict, result["skipped"])
+        ref = _applicable_reference(name, n2, strict, result["skipped"], h1)
         if ref is None:
             continue
         if "column_height_m" not in ts.columns:
@@ -350,6 +355,8 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
 
     result["analytical"] = _analytical(cfg, case, t, fronts_x, a, H0, g)
     result["impact"] = _impact(cfg, case, ts) if reference is None else None
+    result["pressure"] = (pressure.compare_probes(run_dir, cfg, case.compare.pressure)
+                          if reference is None else None)
     named = {k: v for k, v in fronts_Z.items() if k in cols}
     result["estimator_spread"] = M.estimator_spread(T, named)
 
@@ -379,9 +386,11 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
             "peak_time_after_onset_exp_s", "quasi_steady_sim_N", "quasi_steady_exp_N")})
     if "velocity" in imp:
         result["summary"]["probe_rms_u_m_per_s"] = imp["velocity"].get("rms_m_per_s")
+    result["summary"].update(pressure.summary(result["pressure"]))
 
     result = _jsonable(result)
-    _write_json_atomic(run_dir / "metrics.json", result)
+    _write_json_atomic(run_dir / rundir.METRICS, result)
+    rundir.update_marker(run_dir, [rundir.METRICS])  # a marked run vouches for its metrics
     return result
 
 
@@ -481,6 +490,7 @@ def format_table(metrics: dict) -> str:
             lines.append(f"    RMS du {_fmt(ve.get('rms_m_per_s')).strip()} m/s  "
                          f"max|du| {_fmt(ve.get('max_abs_m_per_s')).strip()} m/s"
                          + (f"  note: {ve['reason']}" if ve.get("reason") else ""))
+    lines += pressure.format_lines(metrics.get("pressure"))
     sp = metrics.get("estimator_spread")
     if sp:
         lines.append("")
@@ -502,6 +512,8 @@ def format_table(metrics: dict) -> str:
 def main_compare(run_dir, reference: str | None = None) -> int:
     """CLI entry: compare, print the table; 0 on success, 2 with a one-line error."""
     try:
+        if (Path(run_dir) / rundir.MARKER).exists():  # a cached run: only what its marker vouches for
+            rundir.verify_marker(run_dir)
         result = compare_run(run_dir, reference)
     except (RunDirError, UnknownReferenceError, ReferenceMismatchError,
             FileNotFoundError) as exc:

@@ -1,11 +1,12 @@
-"""Loader for the experimental reference data shipped in the project's ``data/`` folder.
+"""Loader for the experimental reference data shipped inside the package (``sphval/data/``).
 
 Each CSV starts with ``#`` comment lines (provenance, definitions, caveats) followed by a
 header row and numeric rows.  :func:`load_reference` returns a :class:`ReferenceSeries`
 holding the two axes used for comparison plus every header comment line verbatim.
 
-The data folder is ``<repo>/data`` (``Path(__file__).resolve().parents[2] / "data"``)
-unless the environment variable ``SPHVAL_DATA`` names another folder.
+The data folder is the package resource ``sphval/data`` (read through
+:mod:`importlib.resources`, so it is found in an installed wheel as in a checkout) unless
+the environment variable ``SPHVAL_DATA`` names another folder.
 
 Conventions are checked explicitly: :func:`check_conventions` raises
 :class:`ReferenceMismatchError` when a run's aspect ratio n^2 = H0/a differs from the
@@ -17,10 +18,16 @@ from __future__ import annotations
 import io
 import os
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+try:
+    from importlib.resources.abc import Traversable
+except ImportError:  # Python 3.10
+    from importlib.abc import Traversable
 
 __all__ = [
     "DATA_ENV_VAR",
@@ -40,6 +47,8 @@ __all__ = [
 ]
 
 DATA_ENV_VAR = "SPHVAL_DATA"
+#: The package and folder holding the reference data (package data, see pyproject.toml).
+DATA_PACKAGE, DATA_FOLDER = "sphval", "data"
 
 #: Martin & Moyce (1952) column width a = 2.25 in, in metres.
 MARTIN_MOYCE_A_M = 2.25 * 0.0254
@@ -67,6 +76,7 @@ class ReferenceSpec:
     n2: float | None  # aspect ratio H0/a of the experiment; None if not a column collapse
     a_m: float | None  # experiment's column width a [m]; None if not applicable
     description: str
+    select: tuple | None = None  # (column, value): only the rows of a long-format file with it
 
 
 @dataclass
@@ -83,7 +93,7 @@ class ReferenceSeries:
     a_m: float | None
     source: str
     header: list[str] = field(default_factory=list)
-    path: Path | None = None
+    path: Traversable | None = None  # a Path for a package on disk
     description: str = ""
 
     def __len__(self) -> int:
@@ -92,6 +102,15 @@ class ReferenceSeries:
 
 _MM = "martin_moyce_1952"
 _YP = "yeh_petroff"
+_LB = "lobovsky_2014"
+_KL = "spheric_test2/kleefsman2005_pressures_heights.csv"
+
+#: Lobovsky et al. (2014): water column a = 0.600 m, H = 0.300 m (n^2 = 0.5).
+LOBOVSKY_A_M = 0.600
+LOBOVSKY_H_M = 0.300
+#: Kleefsman et al. (2005), SPHERIC Test 2: water 1.228 m long, 0.55 m deep.
+SPHERIC_A_M = 1.228
+SPHERIC_H_M = 0.55
 
 #: Registry of named reference series.
 REFERENCES: dict[str, ReferenceSpec] = {
@@ -126,6 +145,41 @@ REFERENCES: dict[str, ReferenceSpec] = {
         "Yeh & Petroff: streamwise velocity at x = 0.814 m [m/s] vs t [s] "
         "(t = 0 ~ bore arrival)",
     ),
+    # Lobovsky et al. (2014), H = 300 mm: T = t sqrt(g/H), p/(rho g H)
+    "lobovsky-sensor2-p025": ReferenceSpec(
+        f"{_LB}/pressure_H300_sensor2_percentiles.csv", "pressure", "T", "p025",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        "Lobovsky et al. (2014) sensor 2 (z = 15 mm): 2.5 % percentile of the repeats, "
+        "p/(rho g H) vs T = t sqrt(g/H)",
+    ),
+    "lobovsky-sensor2-median": ReferenceSpec(
+        f"{_LB}/pressure_H300_sensor2_percentiles.csv", "pressure", "T", "p50",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        "Lobovsky et al. (2014) sensor 2 (z = 15 mm): median of the repeats, "
+        "p/(rho g H) vs T = t sqrt(g/H)",
+    ),
+    "lobovsky-sensor2-p975": ReferenceSpec(
+        f"{_LB}/pressure_H300_sensor2_percentiles.csv", "pressure", "T", "p975",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        "Lobovsky et al. (2014) sensor 2 (z = 15 mm): 97.5 % percentile of the repeats, "
+        "p/(rho g H) vs T = t sqrt(g/H)",
+    ),
+    **{f"lobovsky-sensor{k}": ReferenceSpec(
+        f"{_LB}/pressure_H300_sensors_1_3_4_digitised.csv", "pressure", "T", "p",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        f"Lobovsky et al. (2014) sensor {k} (z = {z} mm): one digitised curve, "
+        "p/(rho g H) vs T = t sqrt(g/H)", select=("sensor", k),
+    ) for k, z in ((1, 3), (3, 30), (4, 80))},
+    # Kleefsman et al. (2005), SPHERIC Test 2: t [s], p [Pa], heights [m]
+    **{f"spheric-{name}": ReferenceSpec(
+        _KL, "pressure", "t_s", name, SPHERIC_H_M / SPHERIC_A_M, SPHERIC_A_M,
+        f"SPHERIC Test 2 (Kleefsman et al. 2005): pressure {name} on the box [Pa] vs t [s]",
+    ) for name in ("P1", "P3", "P5", "P7")},
+    **{f"spheric-{name}": ReferenceSpec(
+        _KL, "level", "t_s", name, SPHERIC_H_M / SPHERIC_A_M, SPHERIC_A_M,
+        f"SPHERIC Test 2 (Kleefsman et al. 2005): water height {name} [m] vs t [s] "
+        "(the file's numbering: H2 at x_header = 0.992 m, H4 at x_header = 2.638 m, in the reservoir)",
+    ) for name in ("H2", "H4")},
 }
 
 PRIMARY_FRONT_REFERENCE = "martin-moyce-table2"
@@ -138,12 +192,13 @@ FRONT_REFERENCES: tuple[str, ...] = (
 HEIGHT_REFERENCE = "martin-moyce-table6-height"
 
 
-def data_dir() -> Path:
-    """The reference data folder: ``$SPHVAL_DATA`` if set, else ``<repo>/data``."""
+def data_dir() -> Traversable:
+    """The reference data folder: ``$SPHVAL_DATA`` if set, else the package's ``sphval/data``
+    (a :class:`pathlib.Path` for an installed or editable package)."""
     override = os.environ.get(DATA_ENV_VAR)
     if override:
         return Path(override).expanduser().resolve()
-    return Path(__file__).resolve().parents[2] / "data"
+    return resources.files(DATA_PACKAGE).joinpath(DATA_FOLDER)
 
 
 def list_references() -> list[str]:
@@ -161,11 +216,11 @@ def _spec(name: str) -> ReferenceSpec:
         ) from None
 
 
-def _split_csv(path: Path) -> tuple[list[str], str]:
+def _split_csv(path: Traversable) -> tuple[list[str], str]:
     """Split a data file into its '#' comment lines (verbatim) and the CSV body."""
     header: list[str] = []
     body: list[str] = []
-    with open(path, encoding="utf-8") as fh:
+    with path.open(encoding="utf-8") as fh:
         for line in fh:
             if line.startswith("#"):
                 header.append(line.rstrip("\r\n"))
@@ -181,7 +236,7 @@ def _source_from_header(header: list[str]) -> str:
     for line in header:
         text = line.lstrip("#").strip()
         low = text.lower()
-        if low.startswith(("original publication", "publications", "experiment:")):
+        if low.startswith(("original publication", "publication", "experiment:")):
             pubs.append(text.split(":", 1)[1].strip())
         elif low.startswith("found in"):
             found.append(text.split(":", 1)[1].strip())
@@ -194,11 +249,16 @@ def _source_from_header(header: list[str]) -> str:
 def load_reference(name: str) -> ReferenceSeries:
     """Load the registered series ``name`` (see :func:`list_references`)."""
     spec = _spec(name)
-    path = data_dir() / spec.filename
+    path = data_dir().joinpath(*spec.filename.split("/"))
     if not path.is_file():
         raise FileNotFoundError(f"reference data file for {name!r} not found: {path}")
     header, body = _split_csv(path)
     frame = pd.read_csv(io.StringIO(body))
+    if spec.select is not None:
+        col, value = spec.select
+        if col not in frame.columns:
+            raise ValueError(f"{path}: column {col!r} missing (have {list(frame.columns)})")
+        frame = frame[frame[col] == value]
     for col in (spec.x_col, spec.y_col):
         if col not in frame.columns:
             raise ValueError(f"{path}: column {col!r} missing (have {list(frame.columns)})")
@@ -225,14 +285,22 @@ def citation(name: str) -> str:
     return load_reference(name).source
 
 
-def check_conventions(series: ReferenceSeries, n2_run: float, tol: float = 0.05) -> None:
-    """Raise :class:`ReferenceMismatchError` unless the run's n^2 matches the series' n^2.
+def check_conventions(series: ReferenceSeries, n2_run: float, tol: float = 0.05,
+                      downstream_depth: float = 0.0) -> None:
+    """Raise :class:`ReferenceMismatchError` unless the run's n^2 matches the series' n^2
+    and the run is, like every column-collapse series, a dry bed.
 
     The test is on the relative difference |n2_run - n2_ref| / n2_ref <= ``tol``.  A series
     without an n^2 convention (not a column collapse) cannot be compared with a
-    column-collapse run either.
+    column-collapse run either, nor can a wet-bed run (``downstream_depth`` > 0: the
+    front is a bore over still water, not a surge over a dry bed).
     """
     n2_run = float(n2_run)
+    depth = float(downstream_depth or 0.0)
+    if series.n2 is not None and (depth > 0 or not np.isfinite(depth)):
+        raise ReferenceMismatchError(
+            f"run has water downstream (downstream_depth = {depth:g} m) but reference "
+            f"{series.name!r} is a dry-bed column collapse; not comparable")
     if series.n2 is None:
         raise ReferenceMismatchError(
             f"reference {series.name!r} ({series.quantity}) has no n^2 = H0/a convention; "

@@ -1,0 +1,84 @@
+"""The two backends behind one interface, chosen by :class:`~sphval.solver.execution.Execution`.
+
+A backend builds and refreshes the neighbour list and evaluates the two right-hand sides
+the integrator needs (:mod:`sphval.solver.simulation`):
+
+* ``build_pairs(position, previous=None)`` / ``needs_rebuild(pairs, position)``;
+* ``compute_rates(pairs, position, velocity, density)`` -> Rates (eqs. (11)-(15));
+* ``density_rate(rates, velocity)`` -> d rho/dt (eq. (10) [+ delta-SPH]).
+
+All arrays passed in and out are in the original particle order. ``numpy`` is
+:mod:`sphval.solver.rhs` and :mod:`sphval.solver.neighbours` unchanged (bit for bit the
+solver before backends existed); ``numba`` is :mod:`sphval.solver.fast`.
+"""
+
+from __future__ import annotations
+
+from .config import ConfigError, SimConfig
+from .execution import Execution
+from .neighbours import build_pairs, needs_rebuild
+from .rhs import compute_rates, density_rate
+
+
+# the model entries (sphval.solver.models) the compiled pair loops implement
+NUMBA_MODELS = {
+    "wall_model": ("continuity",),
+    "k_closure": ("mixing-length",),
+    "gate": ("none",),
+}
+
+
+class NumpyBackend:
+    """The readable reference: vectorised pair arrays from cKDTree, one core."""
+
+    name = "numpy"
+
+    def __init__(self, cfg: SimConfig, kernel, mass, n_fluid: int, walls=None,
+                 n_fixed: int | None = None):
+        self.cfg, self.kernel, self.mass, self.nf = cfg, kernel, mass, n_fluid
+        self.walls = walls  # the wall models' fixed inputs (sphval.solver.walls.WallContext)
+        self.n_fixed = n_fixed  # fluid + fixed walls; the rest (the gate) moves
+        self.skin = cfg.skin * cfg.h
+        self.radius = kernel.support * cfg.h + self.skin
+        self.jit_s = 0.0
+        self.threads = 1
+
+    def build_pairs(self, position, previous=None):
+        moving = self.n_fixed if self.n_fixed is not None and self.n_fixed < position.shape[1] else None
+        if previous is None:
+            return build_pairs(position, self.nf, self.radius, n_fixed=moving)
+        return build_pairs(position, self.nf, self.radius, previous.n_builds + 1, previous.wall_tree,
+                           n_fixed=moving)
+
+    def needs_rebuild(self, pairs, position) -> bool:
+        return needs_rebuild(pairs, position, self.skin)
+
+    def compute_rates(self, pairs, position, velocity, density):
+        return compute_rates(self.cfg, self.kernel, pairs, position, velocity, density, self.mass,
+                             self.nf, self.walls)
+
+    def density_rate(self, rates, velocity):
+        return density_rate(self.cfg, rates, velocity, self.mass, self.nf)
+
+    def remove_gate(self, mass, walls) -> None:
+        """The gate was cut from the arrays: the particles that remain are all fixed."""
+        self.mass, self.walls, self.n_fixed = mass, walls, None
+
+
+def make_backend(cfg: SimConfig, kernel, mass, n_fluid: int, execution: Execution | None = None,
+                 walls=None, n_fixed: int | None = None):
+    """The backend ``execution`` names (default: :meth:`Execution.from_env`). ``walls`` and
+    ``n_fixed``: the wall models' inputs and the gate's first index (NumPy backend only: the
+    Numba backend refuses the models it does not implement, :data:`NUMBA_MODELS`)."""
+    execution = execution or Execution.from_env()
+    if execution.backend == "numpy":
+        return NumpyBackend(cfg, kernel, mass, n_fluid, walls, n_fixed)
+    for field, supported in NUMBA_MODELS.items():
+        if getattr(cfg, field) not in supported:
+            raise ConfigError(f"{field}={getattr(cfg, field)!r} is not in the numba backend "
+                              f"(it has {', '.join(supported)}); use --backend numpy")
+    try:
+        from .fast.backend import NumbaBackend
+    except ImportError as exc:  # numba is a dependency; say so in one line
+        raise ConfigError(f"backend 'numba' needs numba ({exc}); install it or use --backend numpy") from None
+    return NumbaBackend(cfg, kernel, mass, n_fluid, execution.n_threads)
