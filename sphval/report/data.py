@@ -312,6 +312,9 @@ def _modal(values: list, default: Any = None) -> Any:
     return min(tied, key=_sortable)
 
 
+SCHEME_SETTINGS = set(PAPER_AS_WRITTEN) | {"dt"}
+
+
 def short_labels(runs: list[Run]) -> dict[str, str]:
     """Run key -> a short label: the case, then only the swept values in which the run
     differs from the most common value among the runs of its case (a tie goes to the
@@ -332,8 +335,9 @@ def short_labels(runs: list[Run]) -> dict[str, str]:
         for r in rs:
             diff = [a for a in axes if json.dumps(r.param(a), sort_keys=True, default=str)
                     != json.dumps(base[a], sort_keys=True, default=str)]
-            words = [f"{a}={fmt_value(r.param(a))}" for a in diff if a not in PAPER_AS_WRITTEN]
-            scheme = [a for a in diff if a in PAPER_AS_WRITTEN]
+            # the paper's scheme: its settings and the fixed dt that comes with them
+            words = [f"{a}={fmt_value(r.param(a))}" for a in diff if a not in SCHEME_SETTINGS]
+            scheme = [a for a in diff if a in SCHEME_SETTINGS]
             if scheme and scheme_of(r.config) == "paper as written":
                 words.append("paper as written")
             else:

@@ -28,6 +28,14 @@ NUMBA_MODELS = {
 }
 
 
+def numba_missing(cfg: SimConfig) -> str | None:
+    """The first model setting of ``cfg`` the Numba backend does not implement, or None."""
+    for field, supported in NUMBA_MODELS.items():
+        if getattr(cfg, field) not in supported:
+            return f"{field}={getattr(cfg, field)}"
+    return None
+
+
 class NumpyBackend:
     """The readable reference: vectorised pair arrays from cKDTree, one core."""
 
@@ -42,6 +50,7 @@ class NumpyBackend:
         self.radius = kernel.support * cfg.h + self.skin
         self.jit_s = 0.0
         self.threads = 1
+        self.fallback = None  # why the NumPy backend runs where numba was asked for
 
     def build_pairs(self, position, previous=None):
         moving = self.n_fixed if self.n_fixed is not None and self.n_fixed < position.shape[1] else None
@@ -68,15 +77,17 @@ class NumpyBackend:
 def make_backend(cfg: SimConfig, kernel, mass, n_fluid: int, execution: Execution | None = None,
                  walls=None, n_fixed: int | None = None):
     """The backend ``execution`` names (default: :meth:`Execution.from_env`). ``walls`` and
-    ``n_fixed``: the wall models' inputs and the gate's first index (NumPy backend only: the
-    Numba backend refuses the models it does not implement, :data:`NUMBA_MODELS`)."""
+    ``n_fixed``: the wall models' inputs and the gate's first index (NumPy backend only: a
+    configuration with a model the Numba backend does not implement, :data:`NUMBA_MODELS`,
+    runs on the NumPy backend, and the run's execution record says so)."""
     execution = execution or Execution.from_env()
     if execution.backend == "numpy":
         return NumpyBackend(cfg, kernel, mass, n_fluid, walls, n_fixed)
-    for field, supported in NUMBA_MODELS.items():
-        if getattr(cfg, field) not in supported:
-            raise ConfigError(f"{field}={getattr(cfg, field)!r} is not in the numba backend "
-                              f"(it has {', '.join(supported)}); use --backend numpy")
+    missing = numba_missing(cfg)
+    if missing:  # a model the compiled loops lack: the NumPy reference runs it (recorded)
+        backend = NumpyBackend(cfg, kernel, mass, n_fluid, walls, n_fixed)
+        backend.fallback = f"numba backend lacks {missing}"
+        return backend
     try:
         from .fast.backend import NumbaBackend
     except ImportError as exc:  # numba is a dependency; say so in one line

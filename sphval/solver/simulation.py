@@ -295,7 +295,10 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                             pairs.n_builds, counts, state, mass, kind,
                             gate_removed_at=gate_removed_at,
                             execution={**execution.to_dict(), "threads": backend.threads,
-                                       "jit_s": backend.jit_s},
+                                       "jit_s": backend.jit_s,
+                                       **({"backend": backend.name,
+                                           "fallback": backend.fallback}
+                                          if getattr(backend, "fallback", None) else {})},
                             cpu_time_s=cpu, probes=probes)
 
 

@@ -398,7 +398,7 @@ def test_short_labels_name_only_what_sets_a_run_apart():
     from sphval.report.data import short_labels
 
     paper = dict(kernel="double-cosine", h_over_dx=1.3, density_diffusion="none",
-                 wall_pressure="eos")
+                 wall_pressure="eos", timestep="fixed", dt=2.5e-5)  # the paper's dt at 5 mm
     runs = [_stub_run("a", "dry-bed-1", dx=0.01, cs=0.12, t_end=0.25),
             _stub_run("b", "dry-bed-1", dx=0.005, cs=0.12, t_end=0.25),
             _stub_run("c", "dry-bed-1", dx=0.005, cs=0.0, t_end=0.25),

@@ -149,7 +149,7 @@ OPTIONS = {
     "laminar": {"turbulence": "none"},
     "no-diffusion": {"density_diffusion": "none"},
     "eos-walls": {"wall_pressure": "eos"},
-    "artificial-viscosity": {"artificial_viscosity": 0.1},
+    "artificial-viscosity": {"artificial_viscosity": "monaghan", "av_alpha": 0.1},
     "paper-as-written": {"kernel": "double-cosine", "h_over_dx": 1.3, "density_diffusion": "none",
                          "wall_pressure": "eos"},
 }

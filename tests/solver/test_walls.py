@@ -1,5 +1,6 @@
 """Wall models on the tank at rest, the Adami pass itself, and the gate."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -196,3 +197,17 @@ def test_a_free_slip_gate_exerts_no_shear(slip, expect_fluid_velocity):
     # the fixed walls keep their own (zero) velocity under the continuity model
     fixed = (np.arange(len(gate)) >= nf) & ~gate
     assert np.all(ws.velocity[0][fixed] == 0.0)
+
+
+@pytest.mark.parametrize("over", [{"wall_model": "adami"}, {"k_closure": "dalrymple-rogers"},
+                                  {"gate": "constant-speed"}])
+def test_models_the_numba_backend_lacks_run_on_the_numpy_backend(over):
+    from sphval.solver.backends import make_backend
+    from sphval.solver.execution import Execution
+
+    cfg = resolve("dry-bed-1", dict(dx=0.01, **over))
+    init = initial_state(cfg)
+    b = make_backend(cfg, kernel_for(cfg), init.mass, init.n_fluid, Execution("numba", 1))
+    assert b.name == "numpy" and next(iter(over)) in b.fallback
+    res = simulate(dataclasses.replace(cfg, t_end=0.002), execution=Execution("numba", 1))
+    assert res.execution["backend"] == "numpy" and "lacks" in res.execution["fallback"]
