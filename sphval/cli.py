@@ -7,6 +7,7 @@ error naming the value and the allowed range, exit status 2, and writes nothing.
 from __future__ import annotations
 
 import argparse
+import os
 import json
 import signal
 import sys
@@ -256,8 +257,6 @@ def main(argv=None) -> int:
     except MemoryError:
         return _fail("out of memory; use a coarser dx or a smaller --max-particles")
     except Exception as exc:  # a bug: one line, unless asked for the traceback
-        import os
-
         if os.environ.get("SPHVAL_TRACEBACK"):
             raise
         print(f"sphval: internal error: {type(exc).__name__}: {_one_line(exc)} "

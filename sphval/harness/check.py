@@ -26,7 +26,7 @@ from ..io.rundir import RunDirError
 from ..validation import convergence, curves
 from .cache import COMPLETED, ResultStore
 from .experiments import Experiment, load_experiment
-from .sweep import run_sweep
+from .sweep import plan, run_sweep
 
 DEFAULT_CHECK = {
     "max_escaped": 0,
@@ -152,8 +152,6 @@ def report_verdict(experiment: Experiment, results="results") -> dict | None:
 def run_check(name: str, results="results", jobs: int | None = None,
               progress: bool | None = None, max_particles: int | None = None,
               backend: str | None = None, threads: int | None = None) -> int:
-    from .sweep import plan
-
     exp = load_experiment(name)  # validates the [check] table (types and ranges) too
     plan(exp, ResultStore(results), max_particles=max_particles)  # size: before writing
     prepare_dir(results, "--results")

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import socket
+import struct
+import threading
 import re
 import sys
 import time
@@ -20,6 +23,7 @@ from dataclasses import dataclass
 
 from ..io.rundir import TIMESERIES
 from ..solver.config import ConfigError
+from ..solver.geometry import ParticleLimitError, check_particle_limit
 from ..solver.execution import Execution, available_cores
 from ..validation.compare import compare_run, ensure_metrics
 from .cache import (COMPLETED, CORRUPT, FAILED, LOCK_REFRESH_S, MARKER, PENDING,
@@ -44,8 +48,6 @@ def plan(experiment: Experiment, store: ResultStore, force: bool = False,
          execution: Execution | None = None) -> list[Planned]:
     """Each run's cached state, estimate and whether it is to run. Raises ConfigError
     (before anything is allocated or written) if a run exceeds the particle limit."""
-    from ..solver.geometry import ParticleLimitError, check_particle_limit
-
     limit = particle_limit(max_particles)
     out = []
     for run in experiment.runs:
@@ -97,9 +99,6 @@ def check_scheduler(address: str, timeout_s: float | None = None) -> None:
     scheduler greets a new connection with a length-prefixed handshake frame, so the first
     8 bytes must arrive promptly and hold a small length (a web server sends nothing, or
     text whose bytes read as an absurd length)."""
-    import socket
-    import struct
-
     timeout_s = SCHEDULER_TIMEOUT_S if timeout_s is None else timeout_s
     if address.startswith("inproc://") and len(address) > len("inproc://"):
         return  # a scheduler inside this process (tests, notebooks): nothing to probe
@@ -226,8 +225,6 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
     sweeps running at the same time into one results folder share the work: a run another
     live sweep holds is waited for and counted under ``elsewhere`` once it is done.
     """
-    import threading
-
     store = ResultStore(results)
     jobs = jobs or os.cpu_count() or 1
     t_start = time.time()

@@ -88,7 +88,7 @@ def make_backend(cfg: SimConfig, kernel, mass, n_fluid: int, execution: Executio
         backend = NumpyBackend(cfg, kernel, mass, n_fluid, walls, n_fixed)
         backend.fallback = f"numba backend lacks {missing}"
         return backend
-    try:
+    try:  # imported on first use: numba loads its compiled kernels only for a numba run
         from .fast.backend import NumbaBackend
     except ImportError as exc:  # numba is a dependency; say so in one line
         raise ConfigError(f"backend 'numba' needs numba ({exc}); install it or use --backend numpy") from None

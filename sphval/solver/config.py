@@ -15,11 +15,10 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from .cases import CASES
+from .errors import ConfigError
 from .fronts import FRONT_ESTIMATORS
-
-
-class ConfigError(ValueError):
-    """A configuration value is unknown or out of its allowed range."""
+from .models import REGISTRIES, canonical_parameters
+from .probes import check_probes
 
 
 def _f(default, doc, **kw):
@@ -259,9 +258,6 @@ def _range(name, value, lo, hi, lo_open=False, hi_open=False):
 def validate(cfg: SimConfig) -> SimConfig:
     """Check every field; return the config unchanged or raise ConfigError. The allowed
     model names come from the registries of :mod:`sphval.solver.models`."""
-    # imported here: models -> walls -> geometry -> config would be a cycle at import time
-    from .models import REGISTRIES
-
     def choice(name, value, allowed, hint=""):
         if value not in allowed:
             raise ConfigError(f"{name}={value!r} is not known; allowed: {', '.join(allowed)}{hint}")
@@ -316,8 +312,6 @@ def validate(cfg: SimConfig) -> SimConfig:
     _range("probe_rate", cfg.probe_rate, 0.0, 1e7, lo_open=True)
     _range("pressure_probe_offset", cfg.pressure_probe_offset, 0.0, 4.0)
     _range("probe_min_fill", cfg.probe_min_fill, 0.0, 1.0, lo_open=True)
-    from .probes import check_probes
-
     check_probes(cfg)  # the probe lists parse and every point lies in the tank
     if cfg.probe_x >= 0 and cfg.probe_x > cfg.tank_length:
         raise ConfigError(f"probe_x={cfg.probe_x} is outside the tank; allowed [0, {cfg.tank_length}]")
@@ -346,8 +340,6 @@ def canonical(cfg: SimConfig) -> SimConfig:
     "none"``, ``delta`` with ``density_diffusion = "none"``, ``dt`` with an adaptive step) set
     to their field defaults: two configurations that run the same physics get the same
     config.json and the same cache key."""
-    from .models import canonical_parameters  # here, as in validate: an import cycle otherwise
-
     values = {f: getattr(cfg, f) for f in FIELDS}
     return dataclasses.replace(cfg, **canonical_parameters(
         values, {f: FIELDS[f].default for f in FIELDS}))

@@ -25,12 +25,16 @@ Conventions (2D and 3D alike; the vertical axis is the last coordinate):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import SimConfig
 from .eos import density_from_pressure
+
+if TYPE_CHECKING:  # annotations only: the configuration module imports the models, which need the geometry
+    from .config import SimConfig
 
 FLUID = 0
 WALL = 1  # tank walls
@@ -237,8 +241,6 @@ def _axis_count(a: float, n: int, dx: float, lo: float, hi: float,
         c = a + (np.arange(n) + 0.5) * dx
         ok = (c > lo if lo_strict else c >= lo) & (c < hi if hi_strict else c <= hi)
         return int(np.count_nonzero(ok))
-    import math
-
     first = 0 if lo == -np.inf else math.ceil((lo - a) / dx - 0.5)
     last = n - 1 if hi == np.inf else math.floor((hi - a) / dx - 0.5)
     return max(min(last, n - 1) - max(first, 0) + 1, 0)

@@ -43,7 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import FLUID, TankGeometry
+from .errors import ConfigError
+from .geometry import FLUID, TankGeometry, tank_geometry
 
 
 class ProbeError(ValueError):
@@ -166,8 +167,6 @@ def build_probes(cfg, geom: TankGeometry) -> tuple[list[PressureProbe], list[Lev
 
 def check_probes(cfg) -> None:
     """Raise the config's error type when a probe list is malformed (used by validate)."""
-    from .config import ConfigError
-    from .geometry import tank_geometry
 
     try:
         build_probes(cfg, tank_geometry(cfg))

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.signal import butter, filtfilt
 import pandas as pd
 
 from ..io import rundir
@@ -84,8 +85,6 @@ def lowpass(t, p, cutoff_hz: float = LOWPASS_HZ, order: int = LOWPASS_ORDER) -> 
     the uniform times ``t`` [s]. NaN (missing) samples are taken as 0 first. Returned
     unchanged when the cut-off is at or above the Nyquist frequency or the signal is too
     short for filtfilt's padding."""
-    from scipy.signal import butter, filtfilt
-
     t = np.asarray(t, dtype=float)
     p = np.nan_to_num(np.asarray(p, dtype=float), nan=0.0)
     if t.size < 2:

@@ -17,9 +17,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from ..config import SimConfig
+from ..config import SimConfig, resolve
+from ..geometry import initial_state
+from ..kernels import make_kernel
 from ..eos import pressure_from_density
 from . import rates as R
 from .cells import NeighbourList, build_neighbours, needs_rebuild
@@ -43,8 +46,6 @@ class FastRates:
 
 
 def _set_threads(n: int) -> int:
-    import numba
-
     n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
     numba.set_num_threads(n)
     return n
@@ -168,10 +169,6 @@ def warm_up() -> float:
     """Compile (or load from the on-disk cache) every compiled function by running each
     once on a tiny 2D problem; returns the seconds it took. The types match a real run's,
     so a run never compiles inside its time loop."""
-    from ..config import resolve
-    from ..geometry import initial_state
-    from ..kernels import make_kernel
-
     t0 = time.perf_counter()
     cfg = resolve("hydrostatic-tank", {"dx": 0.02, "column_width": 0.08, "column_height": 0.08,
                                        "tank_length": 0.08})
@@ -179,8 +176,6 @@ def warm_up() -> float:
     kernel = make_kernel(cfg.kernel, cfg.dim)
     b = NumbaBackend.__new__(NumbaBackend)
     NumbaBackend._warm = True  # the instance below must not recurse
-    import numba
-
     b.__init__(cfg, kernel, init.mass, init.n_fluid, numba.get_num_threads())
     pairs = b.build_pairs(init.position)
     vel = np.zeros_like(init.position)

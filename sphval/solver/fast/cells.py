@@ -28,6 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from .diagnostics import fluid_sums
+from .kernels import kernel_constants
+
 # at most this many cells per particle (plus a constant): a particle thrown far out of the
 # tank grows the bounding box, and the cells then grow instead of their number
 MAX_CELLS_PER_PARTICLE = 4
@@ -198,9 +201,6 @@ class NeighbourList:
         """(fluid neighbour counts, pressure noise) as
         :func:`sphval.solver.diagnostics.fluid_neighbour_counts` and ``pressure_noise``
         compute them, from the CSR rows."""
-        from .diagnostics import fluid_sums
-        from .kernels import kernel_constants
-
         kid, c = kernel_constants(kernel, h)
         w0 = float(kernel.w(np.array(0.0), h))
         counts, num, den = fluid_sums(self, position, pressure, volume, kid, c,

@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from .kernels import kernel_w
+from .rates import gather_scalar, gather_vector
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -49,8 +50,6 @@ def _fluid_sums(row_start, nbr, X, p, v, n_fluid, kid, kc, reach2, w0, counts, n
 def fluid_sums(pairs, position, pressure, volume, kernel_id, kernel_c, reach, w0, n_fluid):
     """(fluid neighbour counts, Shepard numerator, denominator) per fluid particle, in the
     original order, for :func:`sphval.solver.diagnostics.sample`."""
-    from .rates import gather_scalar, gather_vector
-
     order = pairs.order
     n = position.shape[1]
     X = np.empty_like(position)

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 from math import sqrt
 
-import numpy as np
 from numba import njit, prange
 
 from .kernels import WENDLAND_C2, kernel_f
