@@ -67,3 +67,56 @@ def test_package_root_imports_nothing():
 def test_stages_exist():
     for stage in STAGES:
         assert (ROOT / stage / "__init__.py").is_file()
+
+
+def _top_level_imports(path: Path) -> list[str]:
+    """The sphval modules imported by a file's top-level statements (not inside functions,
+    not under ``if TYPE_CHECKING``)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    nodes = []
+    for node in tree.body:
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.dump(node.test):
+            continue
+        nodes += [n for n in ast.walk(node) if isinstance(n, (ast.Import, ast.ImportFrom))]
+    mini = ast.Module(body=nodes, type_ignores=[])
+    tmp = path.with_name(path.name)  # resolve relative imports as _imports does
+    out = []
+    rel = tmp.relative_to(ROOT.parent).with_suffix("")
+    parts = list(rel.parts)
+    package = parts[:-1]
+    for node in ast.walk(mini):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            for a in node.names:
+                full = f"{mod}.{a.name}"
+                sub = ROOT.parent / full.replace(".", "/")
+                out.append(full if sub.is_dir() or sub.with_suffix(".py").exists() else mod)
+        elif isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+    return [m for m in out if m.startswith("sphval")]
+
+
+def test_no_import_cycles():
+    graph = {}
+    for path in FILES:
+        rel = path.relative_to(ROOT.parent).with_suffix("")
+        me = ".".join(p for p in rel.parts if p != "__init__")
+        graph[me] = {t for t in _top_level_imports(path) if t != me}
+    state: dict[str, int] = {}
+
+    def visit(node, stack):
+        state[node] = 1
+        for nxt in graph.get(node, ()):
+            if state.get(nxt) == 1:
+                raise AssertionError("import cycle: " + " -> ".join(stack + [node, nxt]))
+            if nxt in graph and not state.get(nxt):
+                visit(nxt, stack + [node])
+        state[node] = 2
+
+    for node in graph:
+        if not state.get(node):
+            visit(node, [])
