@@ -243,12 +243,9 @@ def _lobovsky(cfg: dict, frame: pd.DataFrame) -> dict:
     points = _probe_points(cfg)
     out: dict[str, Any] = {"experiment": "lobovsky-2014", "sensors": {}, "skipped": {}}
     for name, want in LOBOVSKY_SENSORS.items():
-        col = f"p_{name}_Pa"
-        why = _sensor_ok(points, name, want) or (None if col in frame.columns else f"no column {col}")
-        if why:
-            out["skipped"][name] = why
+        raw = _sensor_record(frame, points, name, want, out["skipped"])
+        if raw is None:
             continue
-        raw = frame[col].to_numpy(dtype=float)
         block: dict[str, Any] = {"missing_fraction": float(np.mean(~np.isfinite(raw)))}
         signals = {"raw": impact_pressure(np.nan_to_num(raw, nan=0.0), rho0, H, g),
                    "filtered": impact_pressure(lowpass(t, raw), rho0, H, g)}
@@ -287,18 +284,26 @@ def _diffs(sim: dict, exp: dict, keys) -> None:
         sim[f"{k}_diff"] = None if a is None or b is None else float(a - b)
 
 
+def _sensor_record(frame: pd.DataFrame, points, name: str, want, skipped: dict):
+    """A pressure sensor's raw probes.csv column [Pa], or None with the reason in ``skipped``
+    (the probe is not at the experiment's sensor position, or the column is absent)."""
+    col = f"p_{name}_Pa"
+    why = _sensor_ok(points, name, want) or (None if col in frame.columns else f"no column {col}")
+    if why:
+        skipped[name] = why
+        return None
+    return frame[col].to_numpy(dtype=float)
+
+
 def _spheric(cfg: dict, frame: pd.DataFrame) -> dict:
     t = frame["t_s"].to_numpy(dtype=float)
     points = _probe_points(cfg)
     out: dict[str, Any] = {"experiment": "spheric-test2", "sensors": {}, "levels": {},
                            "skipped": {}}
     for name, want in SPHERIC_SENSORS.items():
-        col = f"p_{name}_Pa"
-        why = _sensor_ok(points, name, want) or (None if col in frame.columns else f"no column {col}")
-        if why:
-            out["skipped"][name] = why
+        raw = _sensor_record(frame, points, name, want, out["skipped"])
+        if raw is None:
             continue
-        raw = frame[col].to_numpy(dtype=float)
         ref = load_reference(f"spheric-{name}")
         block: dict[str, Any] = {"missing_fraction": float(np.mean(~np.isfinite(raw)))}
         block["experiment"] = {"reference": f"spheric-{name}", "citation": ref.source,
