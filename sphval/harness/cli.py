@@ -27,21 +27,24 @@ class UsageError(Exception):
     """Bad command-line input: reported in one line with exit status 2."""
 
 
-def _int_at_least(minimum: int, wording: str):
-    """An argparse type: an integer >= ``minimum``, else a one-line error in ``wording``."""
+def _int_in(lo: int, hi: int | None = None, wording: str | None = None):
+    """An argparse type: an integer in [lo, hi] (no upper bound when hi is None), else a
+    one-line error that says what was expected."""
+    wording = wording or (f"an integer in [{lo}, {hi}]" if hi is not None else f"an integer >= {lo}")
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {wording}, got {text!r}") from None
-        if value < minimum:
+        if value < lo or (hi is not None and value > hi):
             raise argparse.ArgumentTypeError(f"expected {wording}, got {value}")
         return value
     return parse
 
 
-_positive_int = _int_at_least(1, "a positive integer")
-_non_negative_int = _int_at_least(0, "an integer >= 0")
+_positive_int = _int_in(1, wording="a positive integer")
+_non_negative_int = _int_in(0)
 
 
 def _report_out(out) -> Path:
@@ -165,21 +168,6 @@ def add_execution_options(parser) -> None:
     parser.add_argument("--threads", type=_non_negative_int, default=None,
                         help="threads per run (numba; 0 = all cores); default: $SPHVAL_THREADS, "
                              "or the cores divided among the sweep's jobs")
-
-
-
-
-def _int_in(lo: int, hi: int):
-    """An argparse type: an integer in [lo, hi]."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {text!r}") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {value}")
-        return value
-    return parse
 
 
 def add_max_particles(parser) -> None:
