@@ -57,6 +57,28 @@ def pair_F(kid, kc, rr, reach2):
     return kernel_f(kid, kc, sqrt(rr))
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2, F_pairs, have_F, store_F):
+    """r_ab = r_a - r_b (components, 0 for z in 2D), |r_ab|^2 and F_ab of CSR slot m: read
+    from ``F_pairs`` when this geometry's F was stored by an earlier pass (``have_F``), else
+    evaluated (and stored when ``store_F``). The same pair geometry in every pass."""
+    r0 = xa0 - X[0, b]
+    r1 = xa1 - X[1, b]
+    rr = r0 * r0
+    rr = rr + r1 * r1
+    r2c = 0.0
+    if dim == 3:
+        r2c = xa2 - X[2, b]
+        rr = rr + r2c * r2c
+    if have_F:
+        F = F_pairs[m]
+    else:
+        F = pair_F(kid, kc, rr, reach2)
+        if store_F:
+            F_pairs[m] = F
+    return r0, r1, r2c, rr, F
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def density_pass(row_start, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid, kc,
                  reach2, use_delta, two_delta_h_c, eps2, out, F_pairs, have_F, store_F):
@@ -75,20 +97,8 @@ def density_pass(row_start, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid,
         s = 0.0
         for m in range(row_start[a], row_start[a + 1]):
             b = nbr[m]
-            r0 = xa0 - X[0, b]
-            r1 = xa1 - X[1, b]
-            rr = r0 * r0
-            rr = rr + r1 * r1
-            r2c = 0.0
-            if dim == 3:
-                r2c = xa2 - X[2, b]
-                rr = rr + r2c * r2c
-            if have_F:
-                F = F_pairs[m]
-            else:
-                F = pair_F(kid, kc, rr, reach2)
-                if store_F:
-                    F_pairs[m] = F
+            r0, r1, r2c, rr, F = pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2,
+                                               F_pairs, have_F, store_F)
             dot = (ua0 - U[0, b]) * r0
             dot = dot + (ua1 - U[1, b]) * r1
             if dim == 3:
@@ -144,20 +154,8 @@ def strain_pass(row_start, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid,
         s22 = 0.0
         for m in range(row_start[a], row_start[a + 1]):
             b = nbr[m]
-            r0 = xa0 - X[0, b]
-            r1 = xa1 - X[1, b]
-            rr = r0 * r0
-            rr = rr + r1 * r1
-            r2c = 0.0
-            if dim == 3:
-                r2c = xa2 - X[2, b]
-                rr = rr + r2c * r2c
-            if have_F:
-                F = F_pairs[m]
-            else:
-                F = pair_F(kid, kc, rr, reach2)
-                if store_F:
-                    F_pairs[m] = F
+            r0, r1, r2c, rr, F = pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2,
+                                               F_pairs, have_F, store_F)
             u0 = ua0 - U[0, b]
             u1 = ua1 - U[1, b]
             w = 1.0 if uniform_volume else volume[b]
@@ -262,20 +260,8 @@ def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, 
         acc2 = 0.0
         for m in range(row_start[a], row_start[a + 1]):
             b = nbr[m]
-            r0 = xa0 - X[0, b]
-            r1 = xa1 - X[1, b]
-            rr = r0 * r0
-            rr = rr + r1 * r1
-            r2c = 0.0
-            if dim == 3:
-                r2c = xa2 - X[2, b]
-                rr = rr + r2c * r2c
-            if have_F:
-                F = F_pairs[m]
-            else:
-                F = pair_F(kid, kc, rr, reach2)
-                if store_F:
-                    F_pairs[m] = F
+            r0, r1, r2c, rr, F = pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2,
+                                               F_pairs, have_F, store_F)
             u0 = ua0 - U[0, b]
             u1 = ua1 - U[1, b]
             u2 = ua2 - U[2, b] if dim == 3 else 0.0
