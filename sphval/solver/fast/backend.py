@@ -119,7 +119,10 @@ class NumbaBackend:
         pr2 = np.empty(n)
         R.gather_scalar(p_over_rho2, order, pr2)
         mass = self._mass_of(pairs)
-        F = pairs.F_buffer()
+        # the first pass on this geometry evaluates F over the full rows and keeps the
+        # in-support slots; the passes after it read those compacted rows
+        F, nbr_in, len_in = pairs.support_buffers()
+        full_len, full_nbr = pairs.full_rows()
         pairs.F_generation += 1
         nu_t_max = 0.0
         if self.use_turb:
@@ -129,17 +132,18 @@ class NumbaBackend:
             uniform_volume = bool(np.all(volume == volume.flat[0]))
             vol = np.empty(n)
             R.gather_scalar(volume, order, vol)
-            R.strain_pass(pairs.row_start, pairs.nbr, X, U, rho, vol, uniform_volume, nf,
-                          self.kid, self.kc, self.reach2, self.l2, self.ci_l2, Rr, nu_t,
-                          F, False, True)
+            R.strain_pass(pairs.row_start, full_len, full_nbr, X, U, rho, vol, uniform_volume,
+                          nf, self.kid, self.kc, self.reach2, self.l2, self.ci_l2, Rr, nu_t,
+                          F, nbr_in, len_in, False, True)
             nu_t_max = float(nu_t[:nf].max(initial=0.0))
         else:
             Rr = np.zeros((1, 1))
         A = np.empty((dim, n))
-        R.force_pass(pairs.row_start, pairs.nbr, X, U, rho, pr2, mass, self.uniform_mass,
+        row_len, nbr = (len_in, nbr_in) if self.use_turb else (full_len, full_nbr)
+        R.force_pass(pairs.row_start, row_len, nbr, X, U, rho, pr2, mass, self.uniform_mass,
                      self.kid, self.kc, self.reach2, self.eight_mu, self.eps2,
                      cfg.artificial_viscosity == "monaghan", self.alpha_c_h, self.use_turb, Rr,
-                     cfg.gravity, A, F, self.use_turb, not self.use_turb)
+                     cfg.gravity, A, F, nbr_in, len_in, self.use_turb, not self.use_turb)
         acc = np.empty((dim, n))
         R.scatter_vector(A, order, acc)
         return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho,
@@ -156,10 +160,13 @@ class NumbaBackend:
         # F of this geometry is still in the list's buffer unless another force pass on
         # the same list has overwritten it since (then it is evaluated again)
         fresh = rates.generation == pairs.F_generation
-        R.density_pass(pairs.row_start, pairs.nbr, rates.X, U, rates.rho, mass, mass / rates.rho,
-                       self.uniform_mass, self.nf, self.kid, self.kc, self.reach2,
-                       self.cfg.density_diffusion == "delta-sph", self.two_delta_h_c, self.eps2,
-                       out_internal, pairs.F_buffer(), fresh, False)
+        F, nbr_in, len_in = pairs.support_buffers()
+        row_len, nbr = (len_in, nbr_in) if fresh else pairs.full_rows()
+        R.density_pass(pairs.row_start, row_len, nbr, rates.X, U, rates.rho, mass,
+                       mass / rates.rho, self.uniform_mass, self.nf, self.kid, self.kc,
+                       self.reach2, self.cfg.density_diffusion == "delta-sph",
+                       self.two_delta_h_c, self.eps2, out_internal, F, nbr_in, len_in, fresh,
+                       False)
         out = np.empty(n)
         R.scatter_scalar(out_internal, pairs.order, out)
         return out

@@ -180,13 +180,27 @@ class NeighbourList:
     position_at_build: np.ndarray
     n_builds: int = 1
     _pairs: tuple | None = None
-    _F: np.ndarray | None = None  # F_ab per slot of nbr, written by the rate passes
-    F_generation: int = 0  # bumped by every force evaluation that rewrites _F
+    _F: np.ndarray | None = None  # F_ab per slot of the in-support rows (below)
+    F_generation: int = 0  # bumped by every force evaluation that rewrites the buffers
+    _row_len: np.ndarray | None = None  # slots per row of nbr
+    _nbr_in: np.ndarray | None = None  # per row, the neighbours inside the kernel support
+    _len_in: np.ndarray | None = None  # ... and how many, at the current geometry
 
-    def F_buffer(self) -> np.ndarray:
+    def full_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(slots per row, neighbours): every neighbour within the search radius."""
+        if self._row_len is None:
+            self._row_len = np.diff(self.row_start)
+        return self._row_len, self.nbr
+
+    def support_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(F, neighbours, count per row) of the in-support rows: the first pass on a
+        geometry writes them (row a at ``row_start[a]``, skin slots dropped), later passes
+        on the same positions read them. Allocated once per list."""
         if self._F is None:
             self._F = np.empty(len(self.nbr))
-        return self._F
+            self._nbr_in = np.empty(len(self.nbr), dtype=self.nbr.dtype)
+            self._len_in = np.zeros(len(self.row_start) - 1, dtype=np.int64)
+        return self._F, self._nbr_in, self._len_in
 
     def __len__(self) -> int:
         """Unique pairs, as ``len(PairList)`` counts them (the CSR list holds every pair

@@ -14,9 +14,15 @@ for bit). A pass writes only particle a's entries.
   eq. (14), gravity last (:func:`sphval.solver.rhs.compute_rates`).
 
 The kernel factor F_ab is evaluated once per step, by the first pass on a geometry (strain,
-or force without turbulence), stored per CSR slot (``F_pairs``) and read by the other
-passes on the same positions - the force pass and the next step's density pass - as the
-NumPy reference reuses its PairGeometry. ``have_F``/``store_F`` say which a pass does.
+or force without turbulence). That pass walks the full rows of the neighbour list (every
+neighbour within the search radius, skin included), drops the slots outside the kernel
+support (r^2 >= reach^2: the pairs the NumPy reference drops in ``pair_geometry``) and
+writes each row's in-support neighbours and their F, compacted, at the row's start
+(``nbr_in``, ``F_pairs``, ``len_in``). The other passes on the same positions - the force
+pass and the next step's density pass - walk only those (``have_F``), as the NumPy
+reference reuses its PairGeometry: about a sixth fewer slots than the full rows, and the
+order within a row, hence every sum, is unchanged. ``have_F``/``store_F`` say which a
+pass does.
 
 Per-particle inputs (pressure over rho^2, velocity, density, R/rho) are arrays computed
 *before* a pass, for fluid and wall particles alike: a wall model that sets the walls'
@@ -33,7 +39,7 @@ from math import sqrt
 
 from numba import njit, prange
 
-from .kernels import WENDLAND_C2, kernel_f
+from .kernels import kernel_f
 from .pairs import (
     artificial_viscosity_pair,
     continuity_pair,
@@ -47,21 +53,9 @@ from .pairs import (
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def pair_F(kid, kc, rr, reach2):
-    """F_ab of eq. (8) for a pair at squared distance rr, exactly 0 outside the support
-    (there every pair term, which carries F as a factor, adds an exact zero: the pair
-    counts as the NumPy reference's dropped skin pair). Wendland C2 is zero beyond 2h by
-    its formula, so it needs no test."""
-    if kid != WENDLAND_C2 and rr >= reach2:
-        return 0.0
-    return kernel_f(kid, kc, sqrt(rr))
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2, F_pairs, have_F, store_F):
-    """r_ab = r_a - r_b (components, 0 for z in 2D), |r_ab|^2 and F_ab of CSR slot m: read
-    from ``F_pairs`` when this geometry's F was stored by an earlier pass (``have_F``), else
-    evaluated (and stored when ``store_F``). The same pair geometry in every pass."""
+def pair_offset(X, xa0, xa1, xa2, b, dim):
+    """r_ab = r_a - r_b (components, 0 for z in 2D) and |r_ab|^2, summed in the order of
+    :func:`sphval.solver.equations.pair_geometry`."""
     r0 = xa0 - X[0, b]
     r1 = xa1 - X[1, b]
     rr = r0 * r0
@@ -70,18 +64,37 @@ def pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2, F_pairs, have_F,
     if dim == 3:
         r2c = xa2 - X[2, b]
         rr = rr + r2c * r2c
+    return r0, r1, r2c, rr
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def keep_slot(nbr_in, F_pairs, k, b, F):
+    """Append in-support neighbour b and its F_ab at slot k of the compacted row; the next
+    slot."""
+    nbr_in[k] = b
+    F_pairs[k] = F
+    return k + 1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F):
+    """Neighbour b of slot m, r_ab, |r_ab|^2, F_ab and whether the pair is inside the
+    support (r^2 < reach^2, the reference's test in ``pair_geometry``). With ``have_F`` the
+    row is the compacted in-support list of this geometry and F is read from ``F_pairs``;
+    else F is evaluated (eq. (8))."""
+    b = nbr[m]
+    r0, r1, r2c, rr = pair_offset(X, xa0, xa1, xa2, b, dim)
     if have_F:
-        F = F_pairs[m]
-    else:
-        F = pair_F(kid, kc, rr, reach2)
-        if store_F:
-            F_pairs[m] = F
-    return r0, r1, r2c, rr, F
+        return b, r0, r1, r2c, rr, F_pairs[m], True
+    if rr >= reach2:
+        return b, r0, r1, r2c, rr, 0.0, False
+    return b, r0, r1, r2c, rr, kernel_f(kid, kc, sqrt(rr)), True
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def density_pass(row_start, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid, kc,
-                 reach2, use_delta, two_delta_h_c, eps2, out, F_pairs, have_F, store_F):
+def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid,
+                 kc, reach2, use_delta, two_delta_h_c, eps2, out, F_pairs, nbr_in, len_in,
+                 have_F, store_F):
     """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid]."""
     dim, n = X.shape
     m0 = mass[0]
@@ -95,10 +108,15 @@ def density_pass(row_start, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid,
         rho_a = rho[a]
         fluid_a = a < n_fluid
         s = 0.0
-        for m in range(row_start[a], row_start[a + 1]):
-            b = nbr[m]
-            r0, r1, r2c, rr, F = pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2,
-                                               F_pairs, have_F, store_F)
+        start = row_start[a]
+        k = start
+        for m in range(start, start + row_len[a]):
+            b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
+                                                          kc, reach2, F_pairs, have_F)
+            if not inside:
+                continue  # a skin slot: outside the support, the reference drops it
+            if store_F:
+                k = keep_slot(nbr_in, F_pairs, k, b, F)
             dot = (ua0 - U[0, b]) * r0
             dot = dot + (ua1 - U[1, b]) * r1
             if dim == 3:
@@ -116,29 +134,31 @@ def density_pass(row_start, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid,
             else:
                 s += mass[b] * q
         out[a] = m0 * s if (uniform_mass and not use_delta) else s
+        if store_F:
+            len_in[a] = k - start
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def strain_pass(row_start, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid, kc, reach2,
-                l2, ci_l2, R_over_rho, nu_t, F_pairs, have_F, store_F):
+def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid, kc,
+                reach2, l2, ci_l2, R_over_rho, nu_t, F_pairs, nbr_in, len_in, have_F, store_F):
     """Strain rate S_kl = -sum_b V_b (U_ab)_(k (r_ab)_l) F at every fluid particle, then
     nu_t = l^2 sqrt(2 S:S) (eq. (6)), k = C_I l^2 2 S:S (Yoshizawa), R = 2 nu_t S - 2/3 k I
     (eq. (5)), stored as R/rho (components (0,0), (0,1), [(0,2)], (1,1), [(1,2), (2,2)]).
     Wall rows are left as they are (zero: R is carried by fluid particles only)."""
     dim, n = X.shape
     v0 = volume[0]
-    if store_F and not have_F:  # the F of the wall rows, which hold no strain rate
+    if store_F and not have_F:  # the in-support lists and F of the wall rows (no strain)
         for a in prange(n_fluid, n):
-            for m in range(row_start[a], row_start[a + 1]):
-                b = nbr[m]
-                r0 = X[0, a] - X[0, b]
-                r1 = X[1, a] - X[1, b]
-                rr = r0 * r0
-                rr = rr + r1 * r1
-                if dim == 3:
-                    r2c = X[2, a] - X[2, b]
-                    rr = rr + r2c * r2c
-                F_pairs[m] = pair_F(kid, kc, rr, reach2)
+            xa2 = X[2, a] if dim == 3 else 0.0
+            start = row_start[a]
+            k = start
+            for m in range(start, start + row_len[a]):
+                b, r0, r1, r2c, rr, F, inside = slot_geometry(X, X[0, a], X[1, a], xa2, nbr, m,
+                                                              dim, kid, kc, reach2, F_pairs,
+                                                              False)
+                if inside:
+                    k = keep_slot(nbr_in, F_pairs, k, b, F)
+            len_in[a] = k - start
     for a in prange(n_fluid):
         xa0 = X[0, a]
         xa1 = X[1, a]
@@ -152,10 +172,15 @@ def strain_pass(row_start, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid,
         s11 = 0.0
         s12 = 0.0
         s22 = 0.0
-        for m in range(row_start[a], row_start[a + 1]):
-            b = nbr[m]
-            r0, r1, r2c, rr, F = pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2,
-                                               F_pairs, have_F, store_F)
+        start = row_start[a]
+        k = start
+        for m in range(start, start + row_len[a]):
+            b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
+                                                          kc, reach2, F_pairs, have_F)
+            if not inside:
+                continue  # a skin slot: outside the support, the reference drops it
+            if store_F:
+                k = keep_slot(nbr_in, F_pairs, k, b, F)
             u0 = ua0 - U[0, b]
             u1 = ua1 - U[1, b]
             w = 1.0 if uniform_volume else volume[b]
@@ -193,6 +218,8 @@ def strain_pass(row_start, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid,
                     s11 += w * q11
                     s12 += w * q12
                     s22 += w * q22
+        if store_F:
+            len_in[a] = k - start
         if uniform_volume:
             s00 = -(v0 * s00)
             s01 = -(v0 * s01)
@@ -238,9 +265,9 @@ def strain_pass(row_start, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid,
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, kc, reach2,
-               eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity, A, F_pairs,
-               have_F, store_F):
+def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, kc,
+               reach2, eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity, A,
+               F_pairs, nbr_in, len_in, have_F, store_F):
     """dU_a/dt = sum_b m_b [eq. (11) + eq. (12) + eq. (13) (+ artificial viscosity)] - g,
     eq. (14), for every particle (walls too: their sum is the force the fluid exerts on
     them, which gives the force on an obstacle)."""
@@ -258,10 +285,15 @@ def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, 
         acc0 = 0.0
         acc1 = 0.0
         acc2 = 0.0
-        for m in range(row_start[a], row_start[a + 1]):
-            b = nbr[m]
-            r0, r1, r2c, rr, F = pair_offset_F(X, xa0, xa1, xa2, b, m, dim, kid, kc, reach2,
-                                               F_pairs, have_F, store_F)
+        start = row_start[a]
+        k = start
+        for m in range(start, start + row_len[a]):
+            b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
+                                                          kc, reach2, F_pairs, have_F)
+            if not inside:
+                continue  # a skin slot: outside the support, the reference drops it
+            if store_F:
+                k = keep_slot(nbr_in, F_pairs, k, b, F)
             u0 = ua0 - U[0, b]
             u1 = ua1 - U[1, b]
             u2 = ua2 - U[2, b] if dim == 3 else 0.0
@@ -318,6 +350,8 @@ def force_pass(row_start, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, 
                 acc0 += mb * q0
                 acc1 += mb * q1
                 acc2 += mb * q2
+        if store_F:
+            len_in[a] = k - start
         if uniform_mass:
             acc0 = m0 * acc0
             acc1 = m0 * acc1
