@@ -140,7 +140,7 @@ class NumbaBackend:
             Rr = np.zeros((1, 1))
         A = np.empty((dim, n))
         row_len, nbr = (len_in, nbr_in) if self.use_turb else (full_len, full_nbr)
-        R.force_pass(pairs.row_start, row_len, nbr, X, U, rho, pr2, mass, self.uniform_mass,
+        R.force_pass(pairs.row_start, row_len, nbr, X, U, rho, pr2, mass, self.uniform_mass, nf,
                      self.kid, self.kc, self.reach2, self.eight_mu, self.eps2,
                      cfg.artificial_viscosity == "monaghan", self.alpha_c_h, self.use_turb, Rr,
                      cfg.gravity, A, F, nbr_in, len_in, self.use_turb, not self.use_turb)

@@ -98,44 +98,50 @@ def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass,
     """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid]."""
     dim, n = X.shape
     m0 = mass[0]
-    for a in prange(n):
-        xa0 = X[0, a]
-        xa1 = X[1, a]
-        xa2 = X[2, a] if dim == 3 else 0.0
-        ua0 = U[0, a]
-        ua1 = U[1, a]
-        ua2 = U[2, a] if dim == 3 else 0.0
-        rho_a = rho[a]
-        fluid_a = a < n_fluid
-        s = 0.0
-        start = row_start[a]
-        k = start
-        for m in range(start, start + row_len[a]):
-            b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
-                                                          kc, reach2, F_pairs, have_F)
-            if not inside:
-                continue  # a skin slot: outside the support, the reference drops it
-            if store_F:
-                k = keep_slot(nbr_in, F_pairs, k, b, F)
-            dot = (ua0 - U[0, b]) * r0
-            dot = dot + (ua1 - U[1, b]) * r1
-            if dim == 3:
-                dot = dot + (ua2 - U[2, b]) * r2c
-            q = continuity_pair(dot, F)
-            if use_delta:
-                mq = (m0 if uniform_mass else mass[b]) * q
-                if fluid_a and b < n_fluid:
-                    psi = density_diffusion_pair(rho_a, rho[b], two_delta_h_c, rr, F, eps2)
-                    s += mq + volume[b] * psi
+    # the fluid rows, then the wall rows (few of which have neighbours): a prange splits
+    # its range evenly between the threads, and one range over both would give the
+    # thread holding the walls far less work
+    for part in range(2):
+        lo = 0 if part == 0 else n_fluid
+        hi = n_fluid if part == 0 else n
+        for a in prange(lo, hi):
+            xa0 = X[0, a]
+            xa1 = X[1, a]
+            xa2 = X[2, a] if dim == 3 else 0.0
+            ua0 = U[0, a]
+            ua1 = U[1, a]
+            ua2 = U[2, a] if dim == 3 else 0.0
+            rho_a = rho[a]
+            fluid_a = a < n_fluid
+            s = 0.0
+            start = row_start[a]
+            k = start
+            for m in range(start, start + row_len[a]):
+                b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
+                                                              kc, reach2, F_pairs, have_F)
+                if not inside:
+                    continue  # a skin slot: outside the support, the reference drops it
+                if store_F:
+                    k = keep_slot(nbr_in, F_pairs, k, b, F)
+                dot = (ua0 - U[0, b]) * r0
+                dot = dot + (ua1 - U[1, b]) * r1
+                if dim == 3:
+                    dot = dot + (ua2 - U[2, b]) * r2c
+                q = continuity_pair(dot, F)
+                if use_delta:
+                    mq = (m0 if uniform_mass else mass[b]) * q
+                    if fluid_a and b < n_fluid:
+                        psi = density_diffusion_pair(rho_a, rho[b], two_delta_h_c, rr, F, eps2)
+                        s += mq + volume[b] * psi
+                    else:
+                        s += mq
+                elif uniform_mass:
+                    s += q
                 else:
-                    s += mq
-            elif uniform_mass:
-                s += q
-            else:
-                s += mass[b] * q
-        out[a] = m0 * s if (uniform_mass and not use_delta) else s
-        if store_F:
-            len_in[a] = k - start
+                    s += mass[b] * q
+            out[a] = m0 * s if (uniform_mass and not use_delta) else s
+            if store_F:
+                len_in[a] = k - start
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -265,103 +271,109 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, kid, kc,
-               reach2, eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity, A,
-               F_pairs, nbr_in, len_in, have_F, store_F):
+def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, n_fluid,
+               kid, kc, reach2, eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity,
+               A, F_pairs, nbr_in, len_in, have_F, store_F):
     """dU_a/dt = sum_b m_b [eq. (11) + eq. (12) + eq. (13) (+ artificial viscosity)] - g,
     eq. (14), for every particle (walls too: their sum is the force the fluid exerts on
     them, which gives the force on an obstacle)."""
     dim, n = X.shape
     m0 = mass[0]
-    for a in prange(n):
-        xa0 = X[0, a]
-        xa1 = X[1, a]
-        xa2 = X[2, a] if dim == 3 else 0.0
-        ua0 = U[0, a]
-        ua1 = U[1, a]
-        ua2 = U[2, a] if dim == 3 else 0.0
-        rho_a = rho[a]
-        pa = p_over_rho2[a]
-        acc0 = 0.0
-        acc1 = 0.0
-        acc2 = 0.0
-        start = row_start[a]
-        k = start
-        for m in range(start, start + row_len[a]):
-            b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
-                                                          kc, reach2, F_pairs, have_F)
-            if not inside:
-                continue  # a skin slot: outside the support, the reference drops it
-            if store_F:
-                k = keep_slot(nbr_in, F_pairs, k, b, F)
-            u0 = ua0 - U[0, b]
-            u1 = ua1 - U[1, b]
-            u2 = ua2 - U[2, b] if dim == 3 else 0.0
-            rho_b = rho[b]
-            radial = pressure_pair(pa, p_over_rho2[b], F)
-            if use_av:
-                dot = u0 * r0
-                dot = dot + u1 * r1
-                if dim == 3:
-                    dot = dot + u2 * r2c
-                radial = radial + artificial_viscosity_pair(dot, rho_a, rho_b, alpha_c_h, rr,
-                                                            F, eps2)
-            visc = laminar_viscosity_pair(rho_a, rho_b, eight_mu, rr, F, eps2)
-            q0 = radial * r0 + visc * u0
-            q1 = radial * r1 + visc * u1
-            q2 = radial * r2c + visc * u2 if dim == 3 else 0.0
-            if use_turb:
-                if dim == 2:
-                    R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
-                    R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
-                    R11 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
-                    t0 = R00 * r0
-                    t0 = t0 + R01 * r1
-                    t1 = R01 * r0
-                    t1 = t1 + R11 * r1
-                    q0 = q0 + t0
-                    q1 = q1 + t1
+    # the fluid rows, then the wall rows (few of which have neighbours): a prange splits
+    # its range evenly between the threads, and one range over both would give the
+    # thread holding the walls far less work
+    for part in range(2):
+        lo = 0 if part == 0 else n_fluid
+        hi = n_fluid if part == 0 else n
+        for a in prange(lo, hi):
+            xa0 = X[0, a]
+            xa1 = X[1, a]
+            xa2 = X[2, a] if dim == 3 else 0.0
+            ua0 = U[0, a]
+            ua1 = U[1, a]
+            ua2 = U[2, a] if dim == 3 else 0.0
+            rho_a = rho[a]
+            pa = p_over_rho2[a]
+            acc0 = 0.0
+            acc1 = 0.0
+            acc2 = 0.0
+            start = row_start[a]
+            k = start
+            for m in range(start, start + row_len[a]):
+                b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
+                                                              kc, reach2, F_pairs, have_F)
+                if not inside:
+                    continue  # a skin slot: outside the support, the reference drops it
+                if store_F:
+                    k = keep_slot(nbr_in, F_pairs, k, b, F)
+                u0 = ua0 - U[0, b]
+                u1 = ua1 - U[1, b]
+                u2 = ua2 - U[2, b] if dim == 3 else 0.0
+                rho_b = rho[b]
+                radial = pressure_pair(pa, p_over_rho2[b], F)
+                if use_av:
+                    dot = u0 * r0
+                    dot = dot + u1 * r1
+                    if dim == 3:
+                        dot = dot + u2 * r2c
+                    radial = radial + artificial_viscosity_pair(dot, rho_a, rho_b, alpha_c_h, rr,
+                                                                F, eps2)
+                visc = laminar_viscosity_pair(rho_a, rho_b, eight_mu, rr, F, eps2)
+                q0 = radial * r0 + visc * u0
+                q1 = radial * r1 + visc * u1
+                q2 = radial * r2c + visc * u2 if dim == 3 else 0.0
+                if use_turb:
+                    if dim == 2:
+                        R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
+                        R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
+                        R11 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
+                        t0 = R00 * r0
+                        t0 = t0 + R01 * r1
+                        t1 = R01 * r0
+                        t1 = t1 + R11 * r1
+                        q0 = q0 + t0
+                        q1 = q1 + t1
+                    else:
+                        R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
+                        R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
+                        R02 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
+                        R11 = reynolds_stress_pair(R_over_rho[3, a], R_over_rho[3, b], F)
+                        R12 = reynolds_stress_pair(R_over_rho[4, a], R_over_rho[4, b], F)
+                        R22 = reynolds_stress_pair(R_over_rho[5, a], R_over_rho[5, b], F)
+                        # the accumulation order of turbulence.reynolds_stress_pair
+                        t0 = R00 * r0
+                        t0 = t0 + R01 * r1
+                        t1 = R01 * r0
+                        t0 = t0 + R02 * r2c
+                        t2 = R02 * r0
+                        t1 = t1 + R11 * r1
+                        t1 = t1 + R12 * r2c
+                        t2 = t2 + R12 * r1
+                        t2 = t2 + R22 * r2c
+                        q0 = q0 + t0
+                        q1 = q1 + t1
+                        q2 = q2 + t2
+                if uniform_mass:
+                    acc0 += q0
+                    acc1 += q1
+                    acc2 += q2
                 else:
-                    R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
-                    R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
-                    R02 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
-                    R11 = reynolds_stress_pair(R_over_rho[3, a], R_over_rho[3, b], F)
-                    R12 = reynolds_stress_pair(R_over_rho[4, a], R_over_rho[4, b], F)
-                    R22 = reynolds_stress_pair(R_over_rho[5, a], R_over_rho[5, b], F)
-                    # the accumulation order of turbulence.reynolds_stress_pair
-                    t0 = R00 * r0
-                    t0 = t0 + R01 * r1
-                    t1 = R01 * r0
-                    t0 = t0 + R02 * r2c
-                    t2 = R02 * r0
-                    t1 = t1 + R11 * r1
-                    t1 = t1 + R12 * r2c
-                    t2 = t2 + R12 * r1
-                    t2 = t2 + R22 * r2c
-                    q0 = q0 + t0
-                    q1 = q1 + t1
-                    q2 = q2 + t2
+                    mb = mass[b]
+                    acc0 += mb * q0
+                    acc1 += mb * q1
+                    acc2 += mb * q2
+            if store_F:
+                len_in[a] = k - start
             if uniform_mass:
-                acc0 += q0
-                acc1 += q1
-                acc2 += q2
+                acc0 = m0 * acc0
+                acc1 = m0 * acc1
+                acc2 = m0 * acc2
+            A[0, a] = acc0
+            if dim == 2:
+                A[1, a] = acc1 - gravity
             else:
-                mb = mass[b]
-                acc0 += mb * q0
-                acc1 += mb * q1
-                acc2 += mb * q2
-        if store_F:
-            len_in[a] = k - start
-        if uniform_mass:
-            acc0 = m0 * acc0
-            acc1 = m0 * acc1
-            acc2 = m0 * acc2
-        A[0, a] = acc0
-        if dim == 2:
-            A[1, a] = acc1 - gravity
-        else:
-            A[1, a] = acc1
-            A[2, a] = acc2 - gravity
+                A[1, a] = acc1
+                A[2, a] = acc2 - gravity
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
