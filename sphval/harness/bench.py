@@ -65,6 +65,9 @@ def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = N
         "particle_steps_per_cpu_s": (n * result.n_steps / result.cpu_time_s
                                      if result.cpu_time_s > 0 else float("nan")),
         "jit_s": result.execution.get("jit_s", 0.0),
+        # where the time goes: wall ms per step in each backend phase (see phase_profile)
+        "phase_ms_per_step": {k: 1e3 * v / max(result.n_steps, 1)
+                              for k, v in result.execution.get("phase_s", {}).items()},
         "setup_s": total - result.wall_time_s - result.execution.get("jit_s", 0.0),
         "peak_rss_mb": peak_rss_mb(),
     }
@@ -114,6 +117,9 @@ def bench_compare(case: str, dx: float, steps: int = 50, overrides: dict | None 
                     "particle_steps_per_cpu_s"):
             row[key] = statistics.median(r[key] for r in rs)
         row["jit_s"] = max(r["jit_s"] for r in rs)
+        row["phase_ms_per_step"] = {k: statistics.median(r["phase_ms_per_step"].get(k, 0.0)
+                                                         for r in rs)
+                                    for k in rs[-1]["phase_ms_per_step"]}
         row["peak_rss_mb"] = max(r["peak_rss_mb"] for r in rs)
         row["repeat"] = len(rs)
         row["particle_steps_per_s_all"] = [r["particle_steps_per_s"] for r in rs]
@@ -146,4 +152,26 @@ def format_rows(rows: list[dict], isolate: bool) -> str:
                      f"{rss:>13}{r['jit_s']:>7.1f}")
     if not isolate:
         lines.append("  * peak RSS of the process so far (use --isolate for each run's own)")
+    lines.append("  where the time goes, ms per step (% of the step); " + PHASE_NOTE)
+    for r in rows:
+        lines.append(f"  {r['backend']:<8}{r['threads']:>7}  " + phase_profile(r))
     return "\n".join(lines)
+
+
+PHASE_NOTE = ("neighbours: rebuild test and rebuilds;\n  per-particle: EOS, wall pressure, "
+              "copies to and from the cell order; other: the integrator, reflections, "
+              "sampling")
+# the order phases are printed in (a backend's own phases; "other" by difference)
+PHASE_ORDER = ("neighbours", "per-particle", "strain", "force", "rates", "density")
+
+
+def phase_profile(row: dict) -> str:
+    """One line: each backend phase's median ms per step and share of the step, then the
+    rest of the step ("other") by difference."""
+    measured = row.get("phase_ms_per_step", {})
+    phases = {k: measured[k] for k in sorted(measured, key=lambda k: (
+        PHASE_ORDER.index(k) if k in PHASE_ORDER else len(PHASE_ORDER), k))}
+    step = row["step_time_ms"]
+    phases["other"] = max(step - sum(phases.values()), 0.0)
+    return ", ".join(f"{k} {v:.2f} ({100.0 * v / step:.0f}%)" for k, v in phases.items()
+                     if step > 0)

@@ -14,8 +14,10 @@ solver before backends existed); ``numba`` is :mod:`sphval.solver.fast`.
 
 from __future__ import annotations
 
+import time
+
 from .config import ConfigError, SimConfig
-from .execution import Execution
+from .execution import Execution, PhaseClock
 from .neighbours import build_pairs, needs_rebuild
 from .rhs import compute_rates, density_rate
 
@@ -51,23 +53,37 @@ class NumpyBackend:
         self.jit_s = 0.0
         self.threads = 1
         self.fallback = None  # why the NumPy backend runs where numba was asked for
+        self.clock = PhaseClock()
 
     def build_pairs(self, position, previous=None):
+        t = time.perf_counter()
         moving = self.n_fixed if self.n_fixed is not None and self.n_fixed < position.shape[1] else None
         if previous is None:
-            return build_pairs(position, self.nf, self.radius, n_fixed=moving)
-        return build_pairs(position, self.nf, self.radius, previous.n_builds + 1, previous.wall_tree,
-                           n_fixed=moving)
+            pairs = build_pairs(position, self.nf, self.radius, n_fixed=moving)
+        else:
+            pairs = build_pairs(position, self.nf, self.radius, previous.n_builds + 1,
+                                previous.wall_tree, n_fixed=moving)
+        self.clock.add("neighbours", t)
+        return pairs
 
     def needs_rebuild(self, pairs, position) -> bool:
-        return needs_rebuild(pairs, position, self.skin)
+        t = time.perf_counter()
+        out = needs_rebuild(pairs, position, self.skin)
+        self.clock.add("neighbours", t)
+        return out
 
     def compute_rates(self, pairs, position, velocity, density):
-        return compute_rates(self.cfg, self.kernel, pairs, position, velocity, density, self.mass,
-                             self.nf, self.walls)
+        t = time.perf_counter()
+        rates = compute_rates(self.cfg, self.kernel, pairs, position, velocity, density,
+                              self.mass, self.nf, self.walls)
+        self.clock.add("rates", t)
+        return rates
 
     def density_rate(self, rates, velocity):
-        return density_rate(self.cfg, rates, velocity, self.mass, self.nf)
+        t = time.perf_counter()
+        out = density_rate(self.cfg, rates, velocity, self.mass, self.nf)
+        self.clock.add("density", t)
+        return out
 
     def remove_gate(self, mass, walls) -> None:
         """The gate was cut from the arrays: the particles that remain are all fixed."""

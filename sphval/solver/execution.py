@@ -18,6 +18,7 @@ options (``--backend``, ``--threads``) override them.
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import asdict, dataclass
 
 from .config import ConfigError
@@ -79,3 +80,22 @@ class Execution:
         if not d:
             return cls.from_env()
         return cls(d.get("backend", DEFAULT_BACKEND), int(d.get("threads", 0)))
+
+
+class PhaseClock:
+    """Wall seconds a backend spends in each phase of the time loop (``neighbours``, the
+    pair passes, ...), for ``sphval bench``'s profile and each run's ``meta.json``. A few
+    clock reads per step: nothing measurable beside a step of milliseconds."""
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+
+    def add(self, phase: str, since: float) -> float:
+        """Charge the time since ``since`` (a ``time.perf_counter()``) to ``phase``; returns
+        the current clock, the start of the next phase."""
+        now = time.perf_counter()
+        self.seconds[phase] = self.seconds.get(phase, 0.0) + (now - since)
+        return now
+
+    def reset(self) -> None:
+        self.seconds.clear()

@@ -204,6 +204,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     snap_next = 0
     next_sample = 0.0
     status, reason = "completed", None
+    backend.clock.reset()  # the profile covers the time loop only, as wall_time_s does
     t0 = time.perf_counter()
     c0 = time.process_time()
     eps_t = 1e-9 * cfg.t_end
@@ -296,6 +297,9 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                             gate_removed_at=gate_removed_at,
                             execution={**execution.to_dict(), "threads": backend.threads,
                                        "jit_s": backend.jit_s,
+                                       # wall seconds of the time loop per phase (profile)
+                                       "phase_s": {k: round(v, 6) for k, v in
+                                                   backend.clock.seconds.items()},
                                        **({"backend": backend.name,
                                            "fallback": backend.fallback}
                                           if getattr(backend, "fallback", None) else {})},

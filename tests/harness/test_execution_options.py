@@ -45,6 +45,25 @@ def test_bench_json_rows_compare_backends(capsys):
                                                            if q["backend"] == "numpy"))
 
 
+def test_bench_profile_accounts_for_the_step(capsys):
+    """The per-phase profile: each backend's own phases, non-negative, and with "other" by
+    difference they add up to the step time; the pair passes are where numba spends it."""
+    from sphval.harness.bench import phase_profile
+
+    rc = main(["bench", "--dx", "0.01", "--steps", "5", "--repeat", "1", "--json"])
+    assert rc == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    for r in rows:
+        phases = r["phase_ms_per_step"]
+        assert all(v >= 0 for v in phases.values())
+        assert sum(phases.values()) <= r["step_time_ms"] * (1 + 1e-9)
+        expected = ({"neighbours", "rates", "density"} if r["backend"] == "numpy"
+                    else {"neighbours", "per-particle", "strain", "force", "density"})
+        assert set(phases) == expected
+        shares = [float(part.rsplit("(", 1)[1].rstrip("%)")) for part in phase_profile(r).split(", ")]
+        assert sum(shares) == pytest.approx(100.0, abs=0.5 * len(shares) + 1e-9)
+
+
 def test_bad_backend_is_a_usage_error(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with pytest.raises(SystemExit) as exc:  # argparse: one line, status 2

@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from ..config import SimConfig, resolve
+from ..execution import PhaseClock
 from ..geometry import initial_state
 from ..kernels import make_kernel
 from ..eos import pressure_from_density
@@ -84,14 +85,21 @@ class NumbaBackend:
         self.jit_s = time.perf_counter() - t0
         self._mass_internal = None
         self._mass_order = None
+        self.clock = PhaseClock()
 
     # ------------------------------------------------------------------ neighbours
     def build_pairs(self, position, previous: NeighbourList | None = None) -> NeighbourList:
+        t = time.perf_counter()
         n_builds = 1 if previous is None else previous.n_builds + 1
-        return build_neighbours(position, self.nf, self.radius, n_builds)
+        pairs = build_neighbours(position, self.nf, self.radius, n_builds)
+        self.clock.add("neighbours", t)
+        return pairs
 
     def needs_rebuild(self, pairs: NeighbourList, position) -> bool:
-        return needs_rebuild(pairs, position, self.skin)
+        t = time.perf_counter()
+        out = needs_rebuild(pairs, position, self.skin)
+        self.clock.add("neighbours", t)
+        return out
 
     def _mass_of(self, pairs: NeighbourList) -> np.ndarray:
         if self.uniform_mass:
@@ -106,6 +114,7 @@ class NumbaBackend:
     def compute_rates(self, pairs: NeighbourList, position, velocity, density) -> FastRates:
         cfg, nf = self.cfg, self.nf
         dim, n = position.shape
+        t = time.perf_counter()
         pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
         if cfg.wall_pressure == "non-negative":
             pressure[nf:] = np.maximum(pressure[nf:], 0.0)
@@ -125,6 +134,7 @@ class NumbaBackend:
         full_len, full_nbr = pairs.full_rows()
         pairs.F_generation += 1
         nu_t_max = 0.0
+        t = self.clock.add("per-particle", t)  # EOS, clamp, internal-order copies
         if self.use_turb:
             Rr = np.zeros((self.ncomp, n))
             nu_t = np.zeros(n)
@@ -136,6 +146,7 @@ class NumbaBackend:
                           nf, self.kid, self.kc, self.reach2, self.l2, self.ci_l2, Rr, nu_t,
                           F, nbr_in, len_in, False, True)
             nu_t_max = float(nu_t[:nf].max(initial=0.0))
+            t = self.clock.add("strain", t)
         else:
             Rr = np.zeros((1, 1))
         A = np.empty((dim, n))
@@ -144,13 +155,16 @@ class NumbaBackend:
                      self.kid, self.kc, self.reach2, self.eight_mu, self.eps2,
                      cfg.artificial_viscosity == "monaghan", self.alpha_c_h, self.use_turb, Rr,
                      cfg.gravity, A, F, nbr_in, len_in, self.use_turb, not self.use_turb)
+        t = self.clock.add("force", t)
         acc = np.empty((dim, n))
         R.scatter_vector(A, order, acc)
+        self.clock.add("per-particle", t)
         return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho,
                          pairs.F_generation)
 
     def density_rate(self, rates: FastRates, velocity) -> np.ndarray:
         """eq. (10) [+ delta-SPH] on the geometry and density of ``rates``' pass."""
+        t = time.perf_counter()
         pairs = rates.pairs
         dim, n = rates.X.shape
         U = np.empty((dim, n))
@@ -169,6 +183,7 @@ class NumbaBackend:
                        False)
         out = np.empty(n)
         R.scatter_scalar(out_internal, pairs.order, out)
+        self.clock.add("density", t)
         return out
 
 
