@@ -129,7 +129,7 @@ def test_shipped_experiments_load(name):
 
 def test_every_shipped_file_is_listed():
     assert set(available_experiments()) >= {"default", "resolution", "smagorinsky", "kernels",
-                                             "paper", "ci", "3d"}
+                                             "paper", "ci", "3d", "3d-resolution"}
 
 
 def test_shipped_contents():
@@ -138,7 +138,14 @@ def test_shipped_contents():
     assert all(r.cfg.t_end == 0.22 for r in ci.runs)
     assert ci.check["max_front_rms_Z_shifted"] > 0
     res = load_experiment("resolution")
-    assert [r.cfg.dx for r in res.runs] == [0.01, 0.005, 0.0025, 0.00125, 0.001]
+    assert [r.cfg.dx for r in res.runs] == [0.01, 0.005, 0.004, 0.0025, 0.002, 0.00125, 0.001,
+                                            0.0005]
+    assert all(r.cfg.case == "dry-bed-1" and r.cfg.t_end == 0.25 for r in res.runs)
+    # the halving sequence a/25 ... a/200 for the observed order at the finest spacings
+    assert {0.004, 0.002, 0.001, 0.0005} <= {r.cfg.dx for r in res.runs}
+    three_res = load_experiment("3d-resolution")
+    assert {(r.cfg.case, r.cfg.dx, r.cfg.t_end) for r in three_res.runs} == {
+        ("yeh-petroff-3d", dx, 1.0) for dx in (0.04, 0.02, 0.01)}
     paper = load_experiment("paper")
     assert all(r.cfg.dx == (0.01 if r.cfg.dim == 3 else 0.001) for r in paper.runs)
     assert {r.cfg.case for r in paper.runs} == {"dry-bed-1", "dry-bed-2", "wet-bed", "hydrostatic-tank",
