@@ -22,9 +22,9 @@ from .rhs import compute_rates, density_rate
 
 # the model entries (sphval.solver.models) the compiled pair loops implement
 NUMBA_MODELS = {
-    "wall_model": ("continuity",),
-    "k_closure": ("mixing-length",),
-    "gate": ("none",),
+    "wall_model": ("continuity", "fixed-hydrostatic", "adami"),
+    "k_closure": ("mixing-length", "dalrymple-rogers"),
+    "gate": ("none", "constant-speed", "constant-acceleration", "polynomial"),
 }
 
 
@@ -77,9 +77,10 @@ class NumpyBackend:
 def make_backend(cfg: SimConfig, kernel, mass, n_fluid: int, execution: Execution | None = None,
                  walls=None, n_fixed: int | None = None):
     """The backend ``execution`` names (default: :meth:`Execution.from_env`). ``walls`` and
-    ``n_fixed``: the wall models' inputs and the gate's first index (NumPy backend only: a
-    configuration with a model the Numba backend does not implement, :data:`NUMBA_MODELS`,
-    runs on the NumPy backend, and the run's execution record says so)."""
+    ``n_fixed``: the wall models' inputs (both backends) and the gate's first index (the
+    NumPy backend's pair search needs it; the compiled list holds no wall-wall pairs at all).
+    A configuration with a model the Numba backend does not implement (not in
+    :data:`NUMBA_MODELS`) runs on the NumPy backend, and the run's execution record says so."""
     execution = execution or Execution.from_env()
     if execution.backend == "numpy":
         return NumpyBackend(cfg, kernel, mass, n_fluid, walls, n_fixed)
@@ -92,4 +93,4 @@ def make_backend(cfg: SimConfig, kernel, mass, n_fluid: int, execution: Executio
         from .fast.backend import NumbaBackend
     except ImportError as exc:  # numba is a dependency; say so in one line
         raise ConfigError(f"backend 'numba' needs numba ({exc}); install it or use --backend numpy") from None
-    return NumbaBackend(cfg, kernel, mass, n_fluid, execution.n_threads)
+    return NumbaBackend(cfg, kernel, mass, n_fluid, execution.n_threads, walls)

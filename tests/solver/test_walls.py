@@ -199,15 +199,19 @@ def test_a_free_slip_gate_exerts_no_shear(slip, expect_fluid_velocity):
     assert np.all(ws.velocity[0][fixed] == 0.0)
 
 
-@pytest.mark.parametrize("over", [{"wall_model": "adami"}, {"k_closure": "dalrymple-rogers"},
-                                  {"gate": "constant-speed"}])
-def test_models_the_numba_backend_lacks_run_on_the_numpy_backend(over):
+@pytest.mark.parametrize("over", [{"wall_model": "adami"}, {"wall_model": "fixed-hydrostatic"},
+                                  {"k_closure": "dalrymple-rogers"}, {"gate": "constant-speed"}])
+def test_the_wall_models_closures_and_gate_run_on_the_numba_backend(over):
+    """Once NumPy-only (they fell back to the NumPy backend); the compiled backend runs them
+    (tests/solver/test_fast_wall_models.py compares the two)."""
     from sphval.solver.backends import make_backend
     from sphval.solver.execution import Execution
 
     cfg = resolve("dry-bed-1", dict(dx=0.01, **over))
     init = initial_state(cfg)
-    b = make_backend(cfg, kernel_for(cfg), init.mass, init.n_fluid, Execution("numba", 1))
-    assert b.name == "numpy" and next(iter(over)) in b.fallback
+    b = make_backend(cfg, kernel_for(cfg), init.mass, init.n_fluid, Execution("numba", 1),
+                     walls=wall_context(cfg, init))
+    assert b.name == "numba" and getattr(b, "fallback", None) is None
     res = simulate(dataclasses.replace(cfg, t_end=0.002), execution=Execution("numba", 1))
-    assert res.execution["backend"] == "numpy" and "lacks" in res.execution["fallback"]
+    assert res.status == "completed" and "fallback" not in res.execution
+    assert res.execution["backend"] == "numba"

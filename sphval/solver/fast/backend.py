@@ -9,7 +9,11 @@ nothing outside this module knows that particles are reordered.
 
 Per-particle quantities that are not pair sums - EOS (15), the wall-pressure clamp, P/rho^2
 - are computed here with the NumPy expressions of :func:`sphval.solver.rhs.compute_rates`,
-in the original order, before the pair passes.
+in the original order, before the pair passes. So is the wall model
+(:meth:`NumbaBackend.wall_state`, :func:`sphval.solver.rhs.wall_pass`): ``continuity`` and
+``fixed-hydrostatic`` are per-particle (the latter is the NumPy function itself); ``adami``
+and the free-slip rows of the gate take the sums of their wall rows from the compiled pass
+of :mod:`.walls` and combine them with the reference's NumPy expressions.
 """
 
 from __future__ import annotations
@@ -24,7 +28,9 @@ from ..config import SimConfig, resolve
 from ..geometry import initial_state
 from ..kernels import make_kernel
 from ..eos import pressure_from_density
+from ..walls import fixed_hydrostatic_wall_pass
 from . import rates as R
+from . import walls as W
 from .cells import NeighbourList, build_neighbours, needs_rebuild
 from .kernels import kernel_constants
 
@@ -43,6 +49,8 @@ class FastRates:
     X: np.ndarray  # (dim, N) internal-order positions of this pass
     rho: np.ndarray  # (N,) internal-order density of this pass
     generation: int = 0  # which evaluation of pairs.F this pass left (see density_rate)
+    velocity: np.ndarray | None = None  # (dim, N) the velocity the pair terms used (wall
+    # rows: the wall model's), as Rates.velocity
 
 
 def _set_threads(n: int) -> int:
@@ -55,10 +63,10 @@ class NumbaBackend:
     name = "numba"
     _warm = False  # compiled (or loaded from the disk cache) in this process
 
-    def __init__(self, cfg: SimConfig, kernel, mass, n_fluid: int, threads: int):
+    def __init__(self, cfg: SimConfig, kernel, mass, n_fluid: int, threads: int, walls=None):
         self.cfg, self.kernel, self.nf = cfg, kernel, n_fluid
-        self.mass = np.ascontiguousarray(mass, dtype=float)
-        self.uniform_mass = bool(np.all(self.mass == self.mass.flat[0]))
+        self.walls = walls  # the wall models' fixed inputs (sphval.solver.walls.WallContext)
+        self._set_mass(mass)
         self.dim = cfg.dim
         h = cfg.h
         self.skin = cfg.skin * h
@@ -73,7 +81,12 @@ class NumbaBackend:
         self.two_delta_h_c = 2.0 * cfg.delta * h * cfg.sound_speed
         l = cfg.cs * h
         self.l2 = l * l
-        self.ci_l2 = cfg.ci * l * l
+        # k = C_I Delta^2 2S:S, Delta = Cs h or dx (turbulence.mixing_length_k and
+        # dalrymple_rogers_k: ci * l * l * S2 and ci * dx * dx * S2, in that order)
+        if cfg.k_closure == "dalrymple-rogers":
+            self.ci_l2 = cfg.ci * cfg.dx * cfg.dx
+        else:
+            self.ci_l2 = cfg.ci * l * l
         self.use_turb = cfg.turbulence == "smagorinsky"
         self.ncomp = self.dim * (self.dim + 1) // 2
         self.threads = _set_threads(threads)
@@ -82,8 +95,18 @@ class NumbaBackend:
             warm_up()
             NumbaBackend._warm = True
         self.jit_s = time.perf_counter() - t0
+
+    def _set_mass(self, mass) -> None:
+        self.mass = np.ascontiguousarray(mass, dtype=float)
+        self.uniform_mass = bool(np.all(self.mass == self.mass.flat[0]))
         self._mass_internal = None
         self._mass_order = None
+
+    def remove_gate(self, mass, walls) -> None:
+        """The gate was cut from the arrays (its rows were the last ones): the particles
+        that remain are all fixed; the next list is built on the shorter arrays."""
+        self._set_mass(mass)
+        self.walls = walls
 
     # ------------------------------------------------------------------ neighbours
     def build_pairs(self, position, previous: NeighbourList | None = None) -> NeighbourList:
@@ -103,10 +126,42 @@ class NumbaBackend:
         return self._mass_internal
 
     # ------------------------------------------------------------------ right-hand sides
+    def _needs_wall_sums(self) -> bool:
+        ctx = self.walls
+        return self.cfg.wall_model == "adami" or (
+            ctx is not None and ctx.free_slip is not None and ctx.free_slip.size > 0)
+
+    def wall_state(self, pairs: NeighbourList, position, velocity, density, pressure):
+        """The wall model's (pressure, density, velocity), original order, as
+        :func:`sphval.solver.rhs.wall_pass` gives them (``pressure``: EOS (15) of every row;
+        the wall-pressure clamp is applied by the caller, after this, as there)."""
+        cfg, ctx = self.cfg, self.walls
+        if cfg.wall_model == "fixed-hydrostatic":
+            ws = fixed_hydrostatic_wall_pass(cfg, ctx, self.kernel, None, velocity, density,
+                                             pressure)
+            pressure, density = ws.pressure, ws.density
+        if not self._needs_wall_sums():
+            return pressure, density, velocity
+        dim, n = position.shape
+        nw = n - self.nf
+        sums = (np.zeros(nw), np.zeros(nw), np.zeros((dim, nw)), np.zeros((dim, nw)))
+        W.wall_sums(pairs.row_start, pairs.nbr, pairs.order, np.ascontiguousarray(position),
+                    np.ascontiguousarray(velocity), np.ascontiguousarray(density),
+                    np.ascontiguousarray(pressure), self.nf, self.kid, self.kc, self.reach2,
+                    *sums)
+        if cfg.wall_model == "adami":
+            pressure, density, velocity = W.adami_from_sums(cfg, ctx, sums,
+                                                            np.asarray(velocity), density,
+                                                            pressure)
+        return pressure, density, W.free_slip_from_sums(ctx, sums, np.asarray(velocity))
+
     def compute_rates(self, pairs: NeighbourList, position, velocity, density) -> FastRates:
         cfg, nf = self.cfg, self.nf
         dim, n = position.shape
         pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
+        if cfg.wall_model != "continuity" or self._needs_wall_sums():
+            pressure, density, velocity = self.wall_state(pairs, position, velocity, density,
+                                                          pressure)
         if cfg.wall_pressure == "non-negative":
             pressure[nf:] = np.maximum(pressure[nf:], 0.0)
         p_over_rho2 = pressure / (density * density)
@@ -143,7 +198,7 @@ class NumbaBackend:
         acc = np.empty((dim, n))
         R.scatter_vector(A, order, acc)
         return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho,
-                         pairs.F_generation)
+                         pairs.F_generation, velocity)
 
     def density_rate(self, rates: FastRates, velocity) -> np.ndarray:
         """eq. (10) [+ delta-SPH] on the geometry and density of ``rates``' pass."""
@@ -181,6 +236,11 @@ def warm_up() -> float:
     vel = np.zeros_like(init.position)
     rates = b.compute_rates(pairs, init.position, vel, init.density)
     b.density_rate(rates, vel)
+    nw = init.position.shape[1] - init.n_fluid  # the wall models' sums (adami, a free-slip gate)
+    W.wall_sums(pairs.row_start, pairs.nbr, pairs.order, np.ascontiguousarray(init.position),
+                np.ascontiguousarray(vel), np.ascontiguousarray(init.density),
+                np.ascontiguousarray(rates.pressure), init.n_fluid, b.kid, b.kc, b.reach2,
+                np.zeros(nw), np.zeros(nw), np.zeros((2, nw)), np.zeros((2, nw)))
     b.needs_rebuild(pairs, init.position)
     pairs.i  # the (i < j) pairs, for callers that want PairList's arrays
     pairs.fluid_sums(init.position, kernel, cfg.h, rates.pressure, init.mass / init.density,
