@@ -16,22 +16,20 @@ from __future__ import annotations
 
 from .config import ConfigError, SimConfig
 from .execution import Execution
+from .models import NUMBA_MODELS, REGISTRIES, numba_implements  # noqa: F401 (re-exported)
 from .neighbours import build_pairs, needs_rebuild
 from .rhs import compute_rates, density_rate
 
 
-# the model entries (sphval.solver.models) the compiled pair loops implement
-NUMBA_MODELS = {
-    "wall_model": ("continuity", "fixed-hydrostatic", "adami"),
-    "k_closure": ("mixing-length", "dalrymple-rogers"),
-    "gate": ("none", "constant-speed", "constant-acceleration", "polynomial"),
-}
+# NUMBA_MODELS (defined beside the registries in sphval.solver.models, which generates
+# docs/models.md from it) is the single list of the model entries the Numba backend
+# implements; a setting missing from it runs on the NumPy backend (numba_missing).
 
 
 def numba_missing(cfg: SimConfig) -> str | None:
     """The first model setting of ``cfg`` the Numba backend does not implement, or None."""
-    for field, supported in NUMBA_MODELS.items():
-        if getattr(cfg, field) not in supported:
+    for field in REGISTRIES:
+        if not numba_implements(field, getattr(cfg, field)):
             return f"{field}={getattr(cfg, field)}"
     return None
 

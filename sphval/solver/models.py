@@ -213,6 +213,28 @@ REGISTRIES: dict[str, tuple[str, dict[str, Model]]] = {
     "gate": ("gate (release of the column)", GATES),
     "timestep": ("time step", TIMESTEPS),
 }
+# The model entries the Numba backend (sphval.solver.fast) implements, per selector field:
+# the single list of what it covers. A setting missing here runs on the NumPy backend, and
+# the run's execution record says so (sphval.solver.backends.numba_missing); the `numba`
+# column of docs/models.md is generated from it.
+NUMBA_MODELS = {
+    "kernel": ("double-cosine", "gaussian", "wendland-c2"),
+    "density_diffusion": ("none", "delta-sph"),
+    "artificial_viscosity": ("none", "monaghan"),
+    "turbulence": ("none", "smagorinsky"),
+    "k_closure": ("mixing-length", "dalrymple-rogers"),
+    "wall_model": ("continuity", "fixed-hydrostatic", "adami"),
+    "wall_pressure": ("eos", "non-negative"),
+    "gate": ("none", "constant-speed", "constant-acceleration", "polynomial"),
+    "timestep": ("adaptive", "fixed"),  # the integrator's, the same for both backends
+}
+
+
+def numba_implements(field: str, name: str) -> bool:
+    """Whether the Numba backend implements entry ``name`` of selector ``field``."""
+    return name in NUMBA_MODELS.get(field, ())
+
+
 # a selector that is itself a parameter of another model: active only when that model is
 PARENT = {"k_closure": ("turbulence", "smagorinsky")}
 
@@ -242,14 +264,19 @@ def models_markdown(field_docs: dict[str, str] | None = None) -> str:
     lines = ["# Models (generated from `sphval/solver/models.py`; do not edit by hand)", "",
              "Every switchable term is a registry entry; `none` is a model, not a flag. A "
              "parameter of a model that is not selected is set to its default in the resolved "
-             "configuration (canonicalised), so it never splits the cache. Regenerate with "
-             "`python -m sphval.solver.models > docs/models.md`.", ""]
+             "configuration (canonicalised), so it never splits the cache. Both backends run every "
+             "entry marked `yes` in the `numba` column (`NUMBA_MODELS` in "
+             "`sphval/solver/backends.py`); an entry marked `no` runs on the NumPy backend "
+             "even where `--backend numba` is asked for, and `meta.json` records the fallback. "
+             "Regenerate with `python -m sphval.solver.models > docs/models.md`.", ""]
     for selector, (title, registry) in REGISTRIES.items():
         lines += [f"## {title} (`{selector}`)", "",
-                  "| name | parameters | in the paper | description |", "|---|---|---|---|"]
+                  "| name | parameters | in the paper | numba | description |",
+                  "|---|---|---|---|---|"]
         for m in registry.values():
             params = ", ".join(f"`{p}`" for p in m.params) or "-"
-            lines.append(f"| `{m.name}` | {params} | {m.paper} | {m.description} |")
+            numba = "yes" if numba_implements(selector, m.name) else "no (runs on numpy)"
+            lines.append(f"| `{m.name}` | {params} | {m.paper} | {numba} | {m.description} |")
         lines.append("")
     return "\n".join(lines)
 

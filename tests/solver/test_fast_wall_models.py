@@ -281,12 +281,13 @@ def test_threads_do_not_change_results(name):
 
 # ----------------------------------------------------------------------------- fallback record
 def test_every_registered_model_runs_on_the_numba_backend():
-    """NUMBA_MODELS lists every entry of the registries it covers: no configuration falls
-    back to the NumPy backend today."""
+    """NUMBA_MODELS lists every entry of every registry: no configuration falls back to the
+    NumPy backend today (a new entry would, until the compiled backend has it)."""
     from sphval.solver.models import REGISTRIES
 
-    for field, supported in backends.NUMBA_MODELS.items():
-        assert set(supported) == set(REGISTRIES[field][1]), field
+    assert set(backends.NUMBA_MODELS) == set(REGISTRIES)
+    for field, (_, registry) in REGISTRIES.items():
+        assert set(backends.NUMBA_MODELS[field]) == set(registry), field
 
 
 def test_a_model_missing_from_numba_models_falls_back_and_says_so(monkeypatch):

@@ -24,6 +24,7 @@ from math import sqrt
 import numpy as np
 from numba import njit, prange
 
+from ..eos import density_from_pressure
 from .kernels import kernel_w
 
 
@@ -112,8 +113,6 @@ def adami_from_sums(cfg, ctx, sums, velocity, density, pressure):
     * eq. (28) with the linear EOS: rho_w = EOS (15) inverted of p_w;
     * eqs. (22)-(23): u_w = 2 v_w - u~_w, u~_w = sum_f v_f W_wf / sum_f W_wf (no-slip), v_w
       where the wall has no fluid neighbour (for the viscous and strain-rate terms only)."""
-    from ..eos import density_from_pressure
-
     sum_w, sum_p, sum_r, sum_u = sums
     nf = ctx.n_fluid
     num = sum_p
