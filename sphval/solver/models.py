@@ -265,8 +265,8 @@ def models_markdown(field_docs: dict[str, str] | None = None) -> str:
              "Every switchable term is a registry entry; `none` is a model, not a flag. A "
              "parameter of a model that is not selected is set to its default in the resolved "
              "configuration (canonicalised), so it never splits the cache. Both backends run every "
-             "entry marked `yes` in the `numba` column (`NUMBA_MODELS` in "
-             "`sphval/solver/backends.py`); an entry marked `no` runs on the NumPy backend "
+             "entry marked `yes` in the `numba` column (`NUMBA_MODELS`, in this module, "
+             "`sphval/solver/models.py`); an entry marked `no` runs on the NumPy backend "
              "even where `--backend numba` is asked for, and `meta.json` records the fallback. "
              "Regenerate with `python -m sphval.solver.models > docs/models.md`.", ""]
     for selector, (title, registry) in REGISTRIES.items():
