@@ -118,11 +118,12 @@ def _wall_rows_matter(cfg, init, r_ref, model, vel):
         assert np.all(np.asarray(r_ref.velocity)[:, touched] != vel[:, touched])
 
 
-@pytest.mark.parametrize("kernel", ["double-cosine", "gaussian", "wendland-c2"])
-@pytest.mark.parametrize("model", list(CASES))
+# every kernel for the two wall models (Adami's pass sums the kernel value W), the default
+# kernel for the variants
+@pytest.mark.parametrize("model, kernel", [
+    (m, k) for m in CASES for k in (["double-cosine", "gaussian", "wendland-c2"]
+                                    if m in ("adami", "fixed-hydrostatic") else ["wendland-c2"])])
 def test_one_rate_evaluation_2d(model, kernel):
-    if kernel != "wendland-c2" and model not in ("adami", "fixed-hydrostatic"):
-        pytest.skip("kernel x model: every kernel for the two wall models, one for the rest")
     cfg, init, pos, vel, rho, walls = _perturbed("dry-bed-1", 0.01, dict(CASES[model], kernel=kernel))
     ref, fast = _both_rates(cfg, init, pos, vel, rho, walls)
     r_ref = _check(cfg, init, ref, fast)
