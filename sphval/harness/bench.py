@@ -162,7 +162,7 @@ PHASE_NOTE = ("neighbours: rebuild test and rebuilds;\n  per-particle: EOS, wall
               "copies to and from the cell order; other: the integrator, reflections, "
               "sampling")
 # the order phases are printed in (a backend's own phases; "other" by difference)
-PHASE_ORDER = ("neighbours", "per-particle", "strain", "force", "rates", "density")
+PHASE_ORDER = ("neighbours", "per-particle", "walls", "strain", "force", "rates", "density")
 
 
 def phase_profile(row: dict) -> str:
