@@ -25,7 +25,8 @@ from .analysis import (
     self_convergence,
     velocity_record,
 )
-from .data import Run, fmt_value, params_label, scan_runs, short_labels, sort_key, sweep_axes
+from .data import (Run, declared_runs, fmt_value, params_label, scan_runs, short_labels, sort_key,
+                   sweep_axes)
 from .html import Table, details, esc, figure_html, json_block, num, page
 from .pressure import pressure_section
 
@@ -113,11 +114,13 @@ def _observed_order(rep: Run, fams) -> tuple[float | None, str | None, int]:
     return p, (None if p is not None else "differences not positive"), n
 
 
-def _summary_section(fw, completed, failed, verdict, name, cites: set) -> str:
+def _summary_section(fw, completed, failed, verdict, name, cites: set, n_missing=0) -> str:
     """One screen: does it pass, and how well does it agree, per case and scheme."""
     out = []
     counts = f"{len(completed)} completed" + (f", <span class='failed'>{len(failed)} failed"
                                               "</span>" if failed else ", none failed")
+    if n_missing:
+        counts += f", <span class='failed'>{n_missing} not run yet</span> (see Runs)"
     if verdict is not None:
         th = verdict.get("thresholds") or {}
         ok = verdict["passed"]
@@ -217,7 +220,7 @@ def _summary_section(fw, completed, failed, verdict, name, cites: set) -> str:
 
 
 # ----------------------------------------------------------------------------- sections
-def _runs_section(completed, failed, unfinished, axes, results_dir) -> str:
+def _runs_section(completed, failed, unfinished, axes, results_dir, missing=()) -> str:
     cols = axes if "case" in axes else ["case"] + axes
     t = Table(["run", "key"] + [esc(a) for a in cols] + ["status", "reason"],
               left=(0, 1, len(cols) + 2, len(cols) + 3))
@@ -232,6 +235,10 @@ def _runs_section(completed, failed, unfinished, axes, results_dir) -> str:
             "listed with their reason.")
     if unfinished:
         note += f" {unfinished} run directories without a COMPLETE marker were ignored."
+    if missing:  # declared by the experiment, no result: the report covers part of it
+        note += (f' <span class="failed">{len(missing)} of the experiment\'s runs have no result '
+                 "yet (not run, or still running), so what follows covers part of it: "
+                 + esc(", ".join(label for _, label in missing)) + ".</span>")
     note += f" Swept parameters: {esc(', '.join(axes) or 'none')}.</p>"
     return note + t.html()
 
@@ -741,6 +748,8 @@ def _build_into(report_dir: Path, name: str, results_dir: Path, t0: float,
                 verdict: dict | None = None) -> Path:
     fw = F.FigureWriter(report_dir)
     completed, failed, unfinished = scan_runs(results_dir, name)
+    found = {r.key for r in completed + failed}
+    missing = [(k, label) for k, label in declared_runs(results_dir, name) if k not in found]
     labels = short_labels(completed + failed)
     for r in completed + failed:  # short labels everywhere; the full one in the provenance
         r.full_label, r.label = r.label, labels[r.key]
@@ -761,8 +770,9 @@ def _build_into(report_dir: Path, name: str, results_dir: Path, t0: float,
                 cites.add(ref)
 
     sections = [("summary", "Summary: does it agree, does it pass",
-                 _summary_section(fw, completed, failed, verdict, name, cites)),
-                ("runs", "Runs", _runs_section(completed, failed, unfinished, axes, results_dir))]
+                 _summary_section(fw, completed, failed, verdict, name, cites, len(missing))),
+                ("runs", "Runs", _runs_section(completed, failed, unfinished, axes, results_dir,
+                                               missing))]
     if completed:
         sections += [
             ("scheme", "Scheme: the paper as written and the default",

@@ -191,6 +191,16 @@ class Run:
         return rundir.snapshot_paths(self.path)
 
 
+def declared_runs(results_dir, name: str) -> list[tuple[str, str]]:
+    """(key, label) of every run experiment ``name`` declared at its last sweep
+    (``experiments/NAME.json``); empty when there is no readable manifest."""
+    manifest = _read_json(Path(results_dir) / "experiments" / f"{name}.json")
+    if manifest is None or not isinstance(manifest.get("runs"), list):
+        return []
+    return [(str(r.get("key")), str(r.get("label", r.get("key")))) for r in manifest["runs"]
+            if isinstance(r, dict)]
+
+
 def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
     """(completed runs, failed runs, number of unfinished dirs) of experiment ``name``.
 

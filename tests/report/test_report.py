@@ -443,3 +443,23 @@ def test_3d_summary_has_the_impact_numbers(report_3d, cache_3d):
             continue
         assert f'data-key="{yp}" data-metric="{metric}">{num(value)}<' in sec, metric
     assert "force peak sim / exp" in sec
+
+
+def test_report_names_the_declared_runs_without_a_result(tiny_cache, tmp_path, report):
+    """A report of a partly run experiment says so: the runs its manifest declares that have
+    no result are counted in the summary and named in the Runs section."""
+    import shutil
+
+    results = tmp_path / "results"
+    shutil.copytree(tiny_cache, results)
+    declared = [{"key": key, "label": _label(params)} for key, _, _, params in _RUNS]
+    declared.append({"key": "0123456789abcdef", "label": "dry-bed-1 dx=0.0005"})
+    (results / "experiments").mkdir(exist_ok=True)
+    (results / "experiments" / f"{EXPERIMENT}.json").write_text(
+        json.dumps({"name": EXPERIMENT, "runs": declared}))
+    with solver_forbidden():
+        text = build_report(EXPERIMENT, results_dir=results, out_dir=tmp_path / "rep").read_text()
+    assert "1 not run yet" in text
+    assert "1 of the experiment's runs have no result yet" in text
+    assert "dry-bed-1 dx=0.0005" in text
+    assert "not run yet" not in report[1]  # every run of the tiny sweep has its result
