@@ -86,7 +86,7 @@ def cmd_sweep(args) -> int:
         planned = plan(exp, ResultStore(args.results), force=args.force,
                        retry_failed=args.retry_failed, max_particles=args.max_particles,
                        execution=execution)
-        print(format_plan(exp, planned, jobs))
+        print(format_plan(exp, planned, min(jobs, n_todo)))  # the jobs the sweep would start
         return 0
     if args.scheduler:
         try:  # fail before anything is written if the optional dask extra is missing

@@ -19,12 +19,16 @@ from ..solver.geometry import DEFAULT_MAX_PARTICLES, estimate_particle_count
 from ..solver.simulation import kernel_for
 
 # numba backend, one thread, whole runs (rebuilds, sampling, output included), particle-steps
-# per CPU-second of the time loop, default scheme, measured on the 2-core reference VM:
-# dry-bed-1 a/20 to 0.22 s 1.70e6, a/40 1.29e6, a/100 (1 mm, to 0.05 s, 2 threads) 1.27e6;
-# column-3d 0.04 m to 0.4 s 0.98e6, 0.02 m to 0.08 s 0.65e6, 0.01 m 0.37e6 (5 steps of bench:
-# the run to 1 s was out of reach here). Per CPU-second because the VM was shared (load 7-10
-# on 2 cores): wall-clock rates were 2.5-4.5x lower and say more about the load than the code.
-NUMBA_RATES_2D = ((1.8e3, 1.70e6), (5.1e3, 1.29e6), (2.5e4, 1.27e6))
+# per CPU-second of the time loop, default scheme, measured on the 2-core reference VM.
+# 2D: the `resolution` sweep (dry-bed-1 to 0.25 s, 2 jobs x 1 thread, sphval after the
+# in-support row compaction): a/10 1.24e6, a/20 1.37e6, a/25 1.48e6, a/40 1.33e6, a/50 1.48e6,
+# a/80 1.06e6 and a/100 (1 mm) 0.99e6 - the last two while a third process shared the two
+# cores (a sweep's jobs share caches and memory bandwidth too, so these are what a sweep gets).
+# Per CPU-second because the VM was shared: wall-clock rates were lower and say more about
+# the load than the code.
+NUMBA_RATES_2D = ((1.8e3, 1.37e6), (7.4e3, 1.48e6), (1.67e4, 1.06e6), (2.5e4, 0.99e6))
+# 3D: column-3d 0.04 m to 0.4 s 0.98e6, 0.02 m to 0.08 s 0.65e6, 0.01 m 0.37e6 (5 steps of
+# bench: the run to 1 s was out of reach then).
 NUMBA_RATES_3D = ((1.0e4, 0.98e6), (4.3e4, 0.65e6), (2.2e5, 0.35e6))
 # 2 threads vs 1: the CPU time per step was the same (18.5 vs 20.4 ms at 1 mm), so the loss is
 # the serial part (the NumPy per-step work and the counting sorts, ~7 % of a step in the
