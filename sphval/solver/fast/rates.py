@@ -68,6 +68,14 @@ def pair_offset(X, xa0, xa1, xa2, b, dim):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def row_origin(X, U, a, dim):
+    """Position and velocity components of particle a (z components 0 in 2D)."""
+    xa2 = X[2, a] if dim == 3 else 0.0
+    ua2 = U[2, a] if dim == 3 else 0.0
+    return X[0, a], X[1, a], xa2, U[0, a], U[1, a], ua2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def keep_slot(nbr_in, F_pairs, k, b, F):
     """Append in-support neighbour b and its F_ab at slot k of the compacted row; the next
     slot."""
@@ -91,6 +99,18 @@ def slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_
     return b, r0, r1, r2c, rr, kernel_f(kid, kc, sqrt(rr)), True
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, store_F,
+               nbr_in, k):
+    """:func:`slot_geometry` of slot m, and the compacted row's next free slot: an
+    in-support pair is appended there when this pass stores the geometry (``store_F``)."""
+    b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid, kc,
+                                                  reach2, F_pairs, have_F)
+    if inside and store_F:
+        k = keep_slot(nbr_in, F_pairs, k, b, F)
+    return b, r0, r1, r2c, rr, F, inside, k
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid,
                  kc, reach2, use_delta, two_delta_h_c, eps2, out, F_pairs, nbr_in, len_in,
@@ -105,24 +125,18 @@ def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass,
         lo = 0 if part == 0 else n_fluid
         hi = n_fluid if part == 0 else n
         for a in prange(lo, hi):
-            xa0 = X[0, a]
-            xa1 = X[1, a]
-            xa2 = X[2, a] if dim == 3 else 0.0
-            ua0 = U[0, a]
-            ua1 = U[1, a]
-            ua2 = U[2, a] if dim == 3 else 0.0
+            xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
             rho_a = rho[a]
             fluid_a = a < n_fluid
             s = 0.0
             start = row_start[a]
             k = start
             for m in range(start, start + row_len[a]):
-                b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
-                                                              kc, reach2, F_pairs, have_F)
+                b, r0, r1, r2c, rr, F, inside, k = visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid,
+                                                              kc, reach2, F_pairs, have_F,
+                                                              store_F, nbr_in, k)
                 if not inside:
                     continue  # a skin slot: outside the support, the reference drops it
-                if store_F:
-                    k = keep_slot(nbr_in, F_pairs, k, b, F)
                 dot = (ua0 - U[0, b]) * r0
                 dot = dot + (ua1 - U[1, b]) * r1
                 if dim == 3:
@@ -159,19 +173,11 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
             start = row_start[a]
             k = start
             for m in range(start, start + row_len[a]):
-                b, r0, r1, r2c, rr, F, inside = slot_geometry(X, X[0, a], X[1, a], xa2, nbr, m,
-                                                              dim, kid, kc, reach2, F_pairs,
-                                                              False)
-                if inside:
-                    k = keep_slot(nbr_in, F_pairs, k, b, F)
+                k = visit_slot(X, X[0, a], X[1, a], xa2, nbr, m, dim, kid, kc, reach2, F_pairs,
+                               False, True, nbr_in, k)[7]
             len_in[a] = k - start
     for a in prange(n_fluid):
-        xa0 = X[0, a]
-        xa1 = X[1, a]
-        xa2 = X[2, a] if dim == 3 else 0.0
-        ua0 = U[0, a]
-        ua1 = U[1, a]
-        ua2 = U[2, a] if dim == 3 else 0.0
+        xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
         s00 = 0.0
         s01 = 0.0
         s02 = 0.0
@@ -181,12 +187,11 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
         start = row_start[a]
         k = start
         for m in range(start, start + row_len[a]):
-            b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
-                                                          kc, reach2, F_pairs, have_F)
+            b, r0, r1, r2c, rr, F, inside, k = visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid, kc,
+                                                          reach2, F_pairs, have_F, store_F,
+                                                          nbr_in, k)
             if not inside:
                 continue  # a skin slot: outside the support, the reference drops it
-            if store_F:
-                k = keep_slot(nbr_in, F_pairs, k, b, F)
             u0 = ua0 - U[0, b]
             u1 = ua1 - U[1, b]
             w = 1.0 if uniform_volume else volume[b]
@@ -286,12 +291,7 @@ def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_ma
         lo = 0 if part == 0 else n_fluid
         hi = n_fluid if part == 0 else n
         for a in prange(lo, hi):
-            xa0 = X[0, a]
-            xa1 = X[1, a]
-            xa2 = X[2, a] if dim == 3 else 0.0
-            ua0 = U[0, a]
-            ua1 = U[1, a]
-            ua2 = U[2, a] if dim == 3 else 0.0
+            xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
             rho_a = rho[a]
             pa = p_over_rho2[a]
             acc0 = 0.0
@@ -300,12 +300,11 @@ def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_ma
             start = row_start[a]
             k = start
             for m in range(start, start + row_len[a]):
-                b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid,
-                                                              kc, reach2, F_pairs, have_F)
+                b, r0, r1, r2c, rr, F, inside, k = visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid,
+                                                              kc, reach2, F_pairs, have_F,
+                                                              store_F, nbr_in, k)
                 if not inside:
                     continue  # a skin slot: outside the support, the reference drops it
-                if store_F:
-                    k = keep_slot(nbr_in, F_pairs, k, b, F)
                 u0 = ua0 - U[0, b]
                 u1 = ua1 - U[1, b]
                 u2 = ua2 - U[2, b] if dim == 3 else 0.0
