@@ -90,19 +90,44 @@ def adami_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallSt
     """Adami, Hu & Adams (2012), eqs. (22)-(23), (27)-(28): wall pressure extrapolated from
     the fluid with the gravity and wall-acceleration term, density from EOS (15) inverted,
     velocity mirrored for no-slip (2 v_w - u~_w) for the viscous and strain-rate terms."""
+    return adami_from_sums(cfg, ctx, wall_sums(cfg, ctx, kernel, pg, velocity, density, pressure),
+                           velocity, density, pressure)
+
+
+def wall_sums(cfg, ctx, kernel, pg, velocity, density, pressure):
+    """The sums over each wall particle's fluid neighbours f that the Adami wall and the
+    free-slip rows need: (sum_f W_wf, sum_f p_f W_wf, per component sum_f (r_w - r_f) rho_f
+    W_wf, per component sum_f v_f W_wf), arrays over the wall rows (0 for a wall without
+    fluid neighbours). The compiled backend gathers the same sums
+    (:func:`sphval.solver.fast.walls.wall_sums`) and hands them to the functions below."""
     nf = ctx.n_fluid
-    n = len(density)
-    nw = n - nf
+    nw = len(density) - nf
     fw = np.flatnonzero(pg.j >= nf)  # fluid-wall pairs: i fluid (i < j), j wall
     f, w_idx = pg.i[fw], pg.j[fw] - nf
     wgt = kernel.w(np.sqrt(pg.r2[fw]), cfg.h)
-    sum_w = np.bincount(w_idx, wgt, nw)
-    num = np.bincount(w_idx, pressure[f] * wgt, nw)
     rho_w = density[f] * wgt
+    sum_w = np.bincount(w_idx, wgt, nw)
+    sum_p = np.bincount(w_idx, pressure[f] * wgt, nw)
+    # r_w - r_f = -(r_f - r_w) = -rij
+    sum_r = [np.bincount(w_idx, -pg.rij[d][fw] * rho_w, nw) for d in range(cfg.dim)]
+    sum_u = [np.bincount(w_idx, velocity[d][f] * wgt, nw) for d in range(cfg.dim)]
+    return sum_w, sum_p, sum_r, sum_u
+
+
+def adami_from_sums(cfg, ctx, sums, velocity, density, pressure) -> WallState:
+    """The per-wall algebra of Adami et al. (2012) from :func:`wall_sums`:
+
+    * eq. (27): p_w = [sum_f p_f W_wf + sum_d (g - a_w)_d sum_f (r_w - r_f)_d rho_f W_wf]
+      / sum_f W_wf, 0 where the wall has no fluid neighbour;
+    * eq. (28) with the linear EOS: rho_w = EOS (15) inverted of p_w;
+    * eqs. (22)-(23): u_w = 2 v_w - u~_w, u~_w = sum_f v_f W_wf / sum_f W_wf (no-slip), v_w
+      where the wall has no fluid neighbour (for the viscous and strain-rate terms only)."""
+    sum_w, sum_p, sum_r, sum_u = sums
+    nf = ctx.n_fluid
+    num = sum_p
     for d in range(cfg.dim):
-        # r_w - r_f = -(r_f - r_w) = -rij
         body = ctx.gravity[d] - ctx.wall_acceleration[d]
-        num = num + body * np.bincount(w_idx, -pg.rij[d][fw] * rho_w, nw)
+        num = num + body * sum_r[d]
     has = sum_w > 0.0
     safe = np.where(has, sum_w, 1.0)
     p_wall = np.where(has, num / safe, 0.0)
@@ -112,9 +137,9 @@ def adami_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallSt
     density[nf:] = density_from_pressure(p_wall, cfg.rho0, cfg.sound_speed)
     mirrored = []
     for d in range(cfg.dim):
-        u_tilde = np.bincount(w_idx, velocity[d][f] * wgt, nw) / safe
+        u_tilde = sum_u[d] / safe
         v_w = velocity[d][nf:]
-        u = velocity[d].copy()
+        u = np.array(velocity[d], dtype=float)
         u[nf:] = np.where(has, 2.0 * v_w - u_tilde, v_w)
         mirrored.append(u)
     return WallState(pressure, density, mirrored)
@@ -128,17 +153,25 @@ def free_slip_velocity(cfg, ctx, kernel, pg, velocity: list) -> list:
     the prescribed motion. Unchanged when there are no free-slip rows."""
     if ctx is None or ctx.free_slip is None or ctx.free_slip.size == 0:
         return velocity
+    density = np.zeros(len(velocity[0]))  # wall_sums' density and pressure sums are unused here
+    return free_slip_from_sums(ctx, wall_sums(cfg, ctx, kernel, pg, velocity, density, density),
+                               velocity)
+
+
+def free_slip_from_sums(ctx, sums, velocity) -> list:
+    """:func:`free_slip_velocity` from :func:`wall_sums`: the free-slip rows get
+    sum_f v_f W_wf / sum_f W_wf (where they have fluid neighbours); the other rows keep
+    ``velocity``."""
+    if ctx is None or ctx.free_slip is None or ctx.free_slip.size == 0:
+        return velocity
+    sum_w_all, _, _, sum_u = sums
     nf = ctx.n_fluid
-    nw = len(velocity[0]) - nf
-    fw = np.flatnonzero(pg.j >= nf)
-    f, w_idx = pg.i[fw], pg.j[fw] - nf
-    wgt = kernel.w(np.sqrt(pg.r2[fw]), cfg.h)
-    sum_w = np.bincount(w_idx, wgt, nw)[ctx.free_slip]
+    sum_w = sum_w_all[ctx.free_slip]
+    rows = nf + ctx.free_slip
     out = []
-    for d in range(cfg.dim):
-        u = velocity[d].copy()
-        avg = np.bincount(w_idx, velocity[d][f] * wgt, nw)[ctx.free_slip]
-        rows = nf + ctx.free_slip
+    for d in range(len(velocity)):
+        u = np.array(velocity[d], dtype=float)
+        avg = sum_u[d][ctx.free_slip]
         u[rows] = np.where(sum_w > 0, avg / np.where(sum_w > 0, sum_w, 1.0), u[rows])
         out.append(u)
     return out

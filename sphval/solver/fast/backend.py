@@ -29,7 +29,7 @@ from ..execution import PhaseClock
 from ..geometry import initial_state
 from ..kernels import make_kernel
 from ..eos import pressure_from_density
-from ..walls import fixed_hydrostatic_wall_pass
+from ..walls import adami_from_sums, fixed_hydrostatic_wall_pass, free_slip_from_sums
 from . import rates as R
 from . import walls as W
 from .cells import NeighbourList, build_neighbours, needs_rebuild
@@ -158,10 +158,9 @@ class NumbaBackend:
                     np.ascontiguousarray(pressure), self.nf, self.kid, self.kc, self.reach2,
                     *sums)
         if cfg.wall_model == "adami":
-            pressure, density, velocity = W.adami_from_sums(cfg, ctx, sums,
-                                                            np.asarray(velocity), density,
-                                                            pressure)
-        return pressure, density, W.free_slip_from_sums(ctx, sums, np.asarray(velocity))
+            ws = adami_from_sums(cfg, ctx, sums, velocity, density, pressure)
+            pressure, density, velocity = ws.pressure, ws.density, ws.velocity
+        return pressure, density, np.asarray(free_slip_from_sums(ctx, sums, velocity))
 
     def compute_rates(self, pairs: NeighbourList, position, velocity, density) -> FastRates:
         cfg, nf = self.cfg, self.nf

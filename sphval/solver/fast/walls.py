@@ -8,9 +8,10 @@ with the same in-support test r^2 < reach^2 as the pair passes of :mod:`.rates`,
 parallel loop over wall rows (each row writes only its own entries: no atomics, and the
 result does not depend on the number of threads). Only the sums are compiled; the
 per-wall algebra that combines them (the division by sum W, the gravity term, EOS (15)
-inverted, the mirrored velocity) is done by the backend with the reference's own NumPy
-expressions (:meth:`sphval.solver.fast.backend.NumbaBackend.wall_state`), so the two
-backends differ only in the order of each wall's sum.
+inverted, the mirrored velocity) is the reference's own functions,
+:func:`sphval.solver.walls.adami_from_sums` and :func:`~sphval.solver.walls.free_slip_from_sums`
+(called by :meth:`sphval.solver.fast.backend.NumbaBackend.wall_state`), so the two backends
+differ only in the order of each wall's sum.
 
 Each per-pair term repeats the reference's arithmetic: W_wf = W(sqrt(r^2)) (the compiled
 W of :mod:`.kernels`), and r_w - r_f is formed as X_w - X_f, which is bit-for-bit the
@@ -21,10 +22,8 @@ from __future__ import annotations
 
 from math import sqrt
 
-import numpy as np
 from numba import njit, prange
 
-from ..eos import density_from_pressure
 from .kernels import kernel_w
 
 
@@ -100,53 +99,3 @@ def wall_sums(row_start, nbr, order, position, velocity, density, pressure, n_fl
         if dim == 3:
             sum_r[2, k] = sr2
             sum_u[2, k] = su2
-
-
-def adami_from_sums(cfg, ctx, sums, velocity, density, pressure):
-    """Adami, Hu & Adams (2012) eqs. (22)-(23), (27)-(28) from the sums of
-    :func:`wall_sums`: the per-wall algebra of :func:`sphval.solver.walls.adami_wall_pass`,
-    with its NumPy expressions in its order. Returns (pressure, density, velocity), the
-    arrays of a :class:`~sphval.solver.walls.WallState` (velocity as a (dim, N) array).
-
-    * eq. (27): p_w = [sum_f p_f W_wf + sum_d (g - a_w)_d sum_f (r_w - r_f)_d rho_f W_wf]
-      / sum_f W_wf, 0 where the wall has no fluid neighbour;
-    * eq. (28) with the linear EOS: rho_w = EOS (15) inverted of p_w;
-    * eqs. (22)-(23): u_w = 2 v_w - u~_w, u~_w = sum_f v_f W_wf / sum_f W_wf (no-slip), v_w
-      where the wall has no fluid neighbour (for the viscous and strain-rate terms only)."""
-    sum_w, sum_p, sum_r, sum_u = sums
-    nf = ctx.n_fluid
-    num = sum_p
-    for d in range(cfg.dim):
-        body = ctx.gravity[d] - ctx.wall_acceleration[d]
-        num = num + body * sum_r[d]
-    has = sum_w > 0.0
-    safe = np.where(has, sum_w, 1.0)
-    p_wall = np.where(has, num / safe, 0.0)
-    pressure = pressure.copy()
-    pressure[nf:] = p_wall
-    density = density.copy()
-    density[nf:] = density_from_pressure(p_wall, cfg.rho0, cfg.sound_speed)
-    mirrored = velocity.copy()
-    for d in range(cfg.dim):
-        u_tilde = sum_u[d] / safe
-        v_w = velocity[d][nf:]
-        mirrored[d][nf:] = np.where(has, 2.0 * v_w - u_tilde, v_w)
-    return pressure, density, mirrored
-
-
-def free_slip_from_sums(ctx, sums, velocity):
-    """:func:`sphval.solver.walls.free_slip_velocity` from the sums of :func:`wall_sums`:
-    the free-slip rows' velocity (viscous and strain-rate terms) is the Shepard average
-    u_w = sum_f v_f W_wf / sum_f W_wf of their fluid neighbours, with that function's
-    expressions; ``velocity`` unchanged when there are no free-slip rows."""
-    if ctx is None or ctx.free_slip is None or ctx.free_slip.size == 0:
-        return velocity
-    sum_w_all, _, _, sum_u = sums
-    nf = ctx.n_fluid
-    sum_w = sum_w_all[ctx.free_slip]
-    out = velocity.copy()
-    rows = nf + ctx.free_slip
-    for d in range(out.shape[0]):
-        avg = sum_u[d][ctx.free_slip]
-        out[d][rows] = np.where(sum_w > 0, avg / np.where(sum_w > 0, sum_w, 1.0), out[d][rows])
-    return out
