@@ -16,26 +16,21 @@ from sphval.solver.fast.cells import build_neighbours
 from sphval.solver.geometry import GATE, initial_state
 from sphval.solver.neighbours import build_pairs
 from sphval.solver.simulation import kernel_for, simulate, wall_context
+from test_fast_backend import _perturbed as perturbed_fluid
 
 TOL = 1e-12  # one rate evaluation, relative to the largest value of the field
 
 
 def _perturbed(case, dx, overrides, seed=0, shift_x=0.0, wall_motion=True):
-    """A dam-break state with every fluid particle moved (+-0.15 dx, and by ``shift_x``),
-    random velocities and densities, and (``wall_motion``) random wall velocities and
-    prescribed wall accelerations, so that every term of the wall models is non-zero."""
-    cfg = resolve(case, dict({"dx": dx}, **overrides))
-    init = initial_state(cfg)
-    rng = np.random.default_rng(seed)
+    """The perturbed dam-break state of test_fast_backend (fluid moved +-0.15 dx and by
+    ``shift_x``, random velocities and densities) plus, with ``wall_motion``, random wall
+    velocities and prescribed wall accelerations, so that every term of the wall models is
+    non-zero."""
+    cfg, init, pos, vel, rho = perturbed_fluid(case, dx, overrides, seed, shift_x)
     nf, dim = init.n_fluid, cfg.dim
-    pos = init.position.copy()
-    pos[0, :nf] += shift_x
-    pos[:, :nf] += rng.uniform(-0.15, 0.15, (dim, nf)) * cfg.dx
-    vel = np.zeros_like(pos)
-    vel[:, :nf] = rng.normal(0.0, 0.5, (dim, nf))
-    rho = init.density * (1.0 + rng.uniform(-0.005, 0.005, init.density.shape))
     walls = wall_context(cfg, init)
     if wall_motion:
+        rng = np.random.default_rng(seed + 1000)
         nw = pos.shape[1] - nf
         vel[:, nf:] = rng.normal(0.0, 0.2, (dim, nw))
         walls.wall_acceleration = [rng.normal(0.0, 3.0, nw) for _ in range(dim)]
