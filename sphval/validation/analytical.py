@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .nondim import G_DEFAULT
+from .nondim import G_DEFAULT, positive
 
 __all__ = [
     "exact_front_position",
@@ -37,10 +37,7 @@ __all__ = [
 
 
 def _check_depth(name: str, h: float) -> float:
-    h = float(h)
-    if not math.isfinite(h) or h <= 0:
-        raise ValueError(f"{name} must be a positive finite depth, got {h!r}")
-    return h
+    return positive(name, h, "depth")
 
 
 # ----------------------------------------------------------------------------- Ritter

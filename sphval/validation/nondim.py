@@ -40,10 +40,12 @@ __all__ = [
 ]
 
 
-def _positive(name: str, value: float) -> float:
+def positive(name: str, value: float, what: str = "number") -> float:
+    """``value`` as a float; ValueError naming ``name`` unless it is finite and > 0 (the
+    check every length, depth and gravity of this package goes through)."""
     value = float(value)
     if not np.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        raise ValueError(f"{name} must be a positive finite {what}, got {value!r}")
     return value
 
 
@@ -57,7 +59,7 @@ def aspect_ratio_n2(column_height: float, column_width: float) -> float:
 
     ``column_height`` is H0 [m], ``column_width`` is a [m].
     """
-    return _positive("column_height", column_height) / _positive("column_width", column_width)
+    return positive("column_height", column_height) / positive("column_width", column_width)
 
 
 def martin_moyce_time(t, a: float, n2: float, g: float = G_DEFAULT):
@@ -65,84 +67,84 @@ def martin_moyce_time(t, a: float, n2: float, g: float = G_DEFAULT):
 
     Equivalently T = t * sqrt(g * H0) / a.  ``t`` in s, ``a`` in m, ``g`` in m/s^2.
     """
-    a = _positive("a", a)
-    n = np.sqrt(_positive("n2", n2))
-    g = _positive("g", g)
+    a = positive("a", a)
+    n = np.sqrt(positive("n2", n2))
+    g = positive("g", g)
     return _asfloat(n * np.asarray(t, dtype=float) * np.sqrt(g / a))
 
 
 def martin_moyce_time_to_seconds(T, a: float, n2: float, g: float = G_DEFAULT):
     """Inverse of :func:`martin_moyce_time`: t = T / (n * sqrt(g / a)) [s]."""
-    a = _positive("a", a)
-    n = np.sqrt(_positive("n2", n2))
-    g = _positive("g", g)
+    a = positive("a", a)
+    n = np.sqrt(positive("n2", n2))
+    g = positive("g", g)
     return _asfloat(np.asarray(T, dtype=float) / (n * np.sqrt(g / a)))
 
 
 def front_position(z, a: float):
     """Dimensionless front position Z = z / a (z measured from the back wall, in m)."""
-    a = _positive("a", a)
+    a = positive("a", a)
     return _asfloat(np.asarray(z, dtype=float) / a)
 
 
 def front_position_to_metres(Z, a: float):
     """Inverse of :func:`front_position`: z = Z * a [m]."""
-    a = _positive("a", a)
+    a = positive("a", a)
     return _asfloat(np.asarray(Z, dtype=float) * a)
 
 
 def height_time(t, a: float, g: float = G_DEFAULT):
     """Martin & Moyce residual-height time tau = t * sqrt(g / a) (no factor n)."""
-    a = _positive("a", a)
-    g = _positive("g", g)
+    a = positive("a", a)
+    g = positive("g", g)
     return _asfloat(np.asarray(t, dtype=float) * np.sqrt(g / a))
 
 
 def height_time_to_seconds(tau, a: float, g: float = G_DEFAULT):
     """Inverse of :func:`height_time`: t = tau / sqrt(g / a) [s]."""
-    a = _positive("a", a)
-    g = _positive("g", g)
+    a = positive("a", a)
+    g = positive("g", g)
     return _asfloat(np.asarray(tau, dtype=float) / np.sqrt(g / a))
 
 
 def residual_height(eta, H0: float):
     """Dimensionless residual column height H = eta / H0 (eta = height at the back wall)."""
-    H0 = _positive("H0", H0)
+    H0 = positive("H0", H0)
     return _asfloat(np.asarray(eta, dtype=float) / H0)
 
 
 def residual_height_to_metres(H, H0: float):
     """Inverse of :func:`residual_height`: eta = H * H0 [m]."""
-    H0 = _positive("H0", H0)
+    H0 = positive("H0", H0)
     return _asfloat(np.asarray(H, dtype=float) * H0)
 
 
 # --- impact pressures (Lobovsky et al. 2014 conventions: H = initial water height) --------
 def impact_time(t, H: float, g: float = G_DEFAULT):
     """Impact time T = t * sqrt(g / H) (Lobovsky et al. 2014; H the initial water height)."""
-    H = _positive("H", H)
-    g = _positive("g", g)
+    H = positive("H", H)
+    g = positive("g", g)
     return _asfloat(np.asarray(t, dtype=float) * np.sqrt(g / H))
 
 
 def impact_time_to_seconds(T, H: float, g: float = G_DEFAULT):
     """Inverse of :func:`impact_time`: t = T / sqrt(g / H) [s]."""
-    H = _positive("H", H)
-    g = _positive("g", g)
+    H = positive("H", H)
+    g = positive("g", g)
     return _asfloat(np.asarray(T, dtype=float) / np.sqrt(g / H))
 
 
 def impact_pressure(p, rho: float, H: float, g: float = G_DEFAULT):
     """Dimensionless pressure p / (rho g H) (``p`` in Pa, gauge)."""
-    rho = _positive("rho", rho)
-    H = _positive("H", H)
-    g = _positive("g", g)
+    rho = positive("rho", rho)
+    H = positive("H", H)
+    g = positive("g", g)
     return _asfloat(np.asarray(p, dtype=float) / (rho * g * H))
 
 
 def impact_pressure_to_pascal(P, rho: float, H: float, g: float = G_DEFAULT):
     """Inverse of :func:`impact_pressure`: p = P rho g H [Pa]."""
-    rho = _positive("rho", rho)
-    H = _positive("H", H)
-    g = _positive("g", g)
+    rho = positive("rho", rho)
+    H = positive("H", H)
+    g = positive("g", g)
     return _asfloat(np.asarray(P, dtype=float) * rho * g * H)
