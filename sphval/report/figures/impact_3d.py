@@ -68,6 +68,31 @@ def _finite_min(arrs, default=0.0):
     return min(vals) if vals else default
 
 
+def _record_panel(ax, t_exp, y_exp, records, cidx, t_lo, t_hi, marker) -> bool:
+    """One panel of :func:`impact_comparison_figure` on [t_lo, t_hi]: the experiment's
+    digitised points (``marker`` = (size, alpha)) and moving average, then each run's raw
+    and smoothed record shifted by its own ``shift``; True when the y range was clipped."""
+    m = (t_exp >= t_lo) & (t_exp <= t_hi)
+    ax.plot(t_exp[m], y_exp[m], "o", ms=marker[0], color="black", alpha=marker[1], mew=0,
+            zorder=2, label="Yeh & Petroff (digitised)")
+    ts_e, ys_e = moving_average(t_exp, y_exp)
+    me = (ts_e >= t_lo) & (ts_e <= t_hi)
+    ax.plot(*_broken(ts_e[me], ys_e[me]), color="black", lw=1.6, zorder=4,
+            label="Yeh & Petroff (moving average)")
+    smooth, raw = [ys_e[me]], [y_exp[m]]
+    for r in sorted(records, key=lambda r: cidx[r.run.key]):
+        tt = r.t - r.shift
+        sel = (tt >= t_lo) & (tt <= t_hi)
+        smooth.append(_raw_and_smooth(ax, tt[sel], r.y[sel], style(cidx[r.run.key]),
+                                      r.run.label))
+        raw.append(r.y[sel])
+    clipped = _clip_ylim(ax, _finite_max(smooth), _finite_max(raw), _finite_min(smooth),
+                         _finite_min(raw))
+    ax.axhline(0.0, color="0.4", lw=0.6, zorder=1)
+    ax.set_xlim(t_lo, t_hi)
+    return clipped
+
+
 def impact_comparison_figure(fw: FigureWriter, stem: str, forces: list[ImpactRecord],
                              velocities: list[ImpactRecord]) -> Figure | None:
     """(a) force on the column after the force onset and (b) probe velocity after the bore
@@ -97,26 +122,8 @@ def impact_comparison_figure(fw: FigureWriter, stem: str, forces: list[ImpactRec
         t_lo = -0.15
         ax.axvspan(float(w[0]), float(w[1]), color="0.88", zorder=0,
                    label=f"quasi-steady window ({float(w[0]):g}–{float(w[1]):g} s)")
-        te = ref.x - onset_exp
-        m = (te >= t_lo) & (te <= t_hi)
-        ax.plot(te[m], ref.y[m], "o", ms=2.5, color="black", alpha=0.45, mew=0, zorder=2,
-                label="Yeh & Petroff (digitised)")
-        ts_e, ys_e = moving_average(te, ref.y)
-        me = (ts_e >= t_lo) & (ts_e <= t_hi)
-        ax.plot(*_broken(ts_e[me], ys_e[me]), color="black", lw=1.6, zorder=4,
-                label="Yeh & Petroff (moving average)")
-        smooth = [ys_e[me]]
-        raw = [ref.y[m]]
-        for r in sorted(forces, key=lambda r: cidx[r.run.key]):
-            tt = r.t - r.shift
-            sel = (tt >= t_lo) & (tt <= t_hi)
-            ys = _raw_and_smooth(ax, tt[sel], r.y[sel], style(cidx[r.run.key]), r.run.label)
-            smooth.append(ys)
-            raw.append(r.y[sel])
-        clipped |= _clip_ylim(ax, _finite_max(smooth), _finite_max(raw), _finite_min(smooth),
-                              _finite_min(raw))
-        ax.axhline(0.0, color="0.4", lw=0.6, zorder=1)
-        ax.set_xlim(t_lo, t_hi)
+        clipped |= _record_panel(ax, ref.x - onset_exp, ref.y, forces, cidx, t_lo, t_hi,
+                                 (2.5, 0.45))
         ax.set_xlabel("t − t_onset [s] (force onset of each record at 0)")
         ax.set_ylabel("streamwise force on the column F_x [N]")
         ax.set_title("(a) force on the column")
@@ -127,23 +134,7 @@ def impact_comparison_figure(fw: FigureWriter, stem: str, forces: list[ImpactRec
         cites.append(VELOCITY_REFERENCE)
         t_hi = max(max(float(np.nanmax(r.t)) - r.shift for r in velocities),
                    float(ref.x.max())) + 0.05
-        t_lo = -0.1
-        ax.plot(ref.x, ref.y, "o", ms=3, color="black", alpha=0.55, mew=0, zorder=2,
-                label="Yeh & Petroff (digitised)")
-        ts_e, ys_e = moving_average(ref.x, ref.y)
-        ax.plot(*_broken(ts_e, ys_e), color="black", lw=1.6, zorder=4,
-                label="Yeh & Petroff (moving average)")
-        smooth, raw = [ys_e], [ref.y]
-        for r in sorted(velocities, key=lambda r: cidx[r.run.key]):
-            tt = r.t - r.shift
-            sel = (tt >= t_lo) & (tt <= t_hi)
-            smooth.append(_raw_and_smooth(ax, tt[sel], r.y[sel], style(cidx[r.run.key]),
-                                          r.run.label))
-            raw.append(r.y[sel])
-        clipped |= _clip_ylim(ax, _finite_max(smooth), _finite_max(raw), _finite_min(smooth),
-                              _finite_min(raw))
-        ax.axhline(0.0, color="0.4", lw=0.6, zorder=1)
-        ax.set_xlim(t_lo, t_hi)
+        clipped |= _record_panel(ax, ref.x, ref.y, velocities, cidx, -0.1, t_hi, (3.0, 0.55))
         ax.set_xlabel("t − t_arrival [s] (bore arrival at the probe at 0)")
         ax.set_ylabel("streamwise velocity at the probe u [m/s]")
         ax.set_title("(b) probe velocity")
