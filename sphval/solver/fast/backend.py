@@ -62,7 +62,7 @@ def _set_threads(n: int) -> int:
 
 class NumbaBackend:
     name = "numba"
-    _warm = False  # compiled (or loaded from the disk cache) in this process
+    _warm: set = set()  # dimensions compiled (or loaded from the disk cache) in this process
 
     def __init__(self, cfg: SimConfig, kernel, mass, n_fluid: int, threads: int, walls=None):
         self.cfg, self.kernel, self.nf = cfg, kernel, n_fluid
@@ -90,11 +90,11 @@ class NumbaBackend:
             self.ci_l2 = cfg.ci * l * l
         self.use_turb = cfg.turbulence == "smagorinsky"
         self.ncomp = self.dim * (self.dim + 1) // 2
+        self.dim_tag = (0,) * self.dim  # selects the passes compiled for this dimension
         self.threads = _set_threads(threads)
         t0 = time.perf_counter()
-        if not NumbaBackend._warm:
-            warm_up()
-            NumbaBackend._warm = True
+        if self.dim not in NumbaBackend._warm:
+            warm_up(self.dim)
         self.jit_s = time.perf_counter() - t0
         self.clock = PhaseClock()
 
@@ -200,7 +200,7 @@ class NumbaBackend:
             R.gather_scalar(volume, order, vol)
             R.strain_pass(pairs.row_start, full_len, full_nbr, X, U, rho, vol, uniform_volume,
                           nf, self.kid, self.kc, self.reach2, self.l2, self.ci_l2, Rr, nu_t,
-                          F, nbr_in, len_in, False, True)
+                          F, nbr_in, len_in, False, True, self.dim_tag)
             nu_t_max = float(nu_t[:nf].max(initial=0.0))
             t = self.clock.add("strain", t)
         else:
@@ -210,7 +210,8 @@ class NumbaBackend:
         R.force_pass(pairs.row_start, row_len, nbr, X, U, rho, pr2, mass, self.uniform_mass, nf,
                      self.kid, self.kc, self.reach2, self.eight_mu, self.eps2,
                      cfg.artificial_viscosity == "monaghan", self.alpha_c_h, self.use_turb, Rr,
-                     cfg.gravity, A, F, nbr_in, len_in, self.use_turb, not self.use_turb)
+                     cfg.gravity, A, F, nbr_in, len_in, self.use_turb, not self.use_turb,
+                     self.dim_tag)
         t = self.clock.add("force", t)
         acc = np.empty((dim, n))
         R.scatter_vector(A, order, acc)
@@ -236,24 +237,28 @@ class NumbaBackend:
                        mass / rates.rho, self.uniform_mass, self.nf, self.kid, self.kc,
                        self.reach2, self.cfg.density_diffusion == "delta-sph",
                        self.two_delta_h_c, self.eps2, out_internal, F, nbr_in, len_in, fresh,
-                       False)
+                       False, self.dim_tag)
         out = np.empty(n)
         R.scatter_scalar(out_internal, pairs.order, out)
         self.clock.add("density", t)
         return out
 
 
-def warm_up() -> float:
-    """Compile (or load from the on-disk cache) every compiled function by running each
-    once on a tiny 2D problem; returns the seconds it took. The types match a real run's,
-    so a run never compiles inside its time loop."""
+def warm_up(dim: int = 2) -> float:
+    """Compile (or load from the on-disk cache) every compiled function of dimension ``dim``
+    by running each once on a tiny problem; returns the seconds it took. The types match a
+    real run's, so a run never compiles inside its time loop."""
     t0 = time.perf_counter()
-    cfg = resolve("hydrostatic-tank", {"dx": 0.02, "column_width": 0.08, "column_height": 0.08,
-                                       "tank_length": 0.08})
+    if dim == 3:
+        cfg = resolve("hydrostatic-tank-3d", {"dx": 0.025, "column_width": 0.1, "tank_length": 0.1,
+                                              "tank_width": 0.1})
+    else:
+        cfg = resolve("hydrostatic-tank", {"dx": 0.02, "column_width": 0.08,
+                                           "column_height": 0.08, "tank_length": 0.08})
     init = initial_state(cfg)
     kernel = make_kernel(cfg.kernel, cfg.dim)
     b = NumbaBackend.__new__(NumbaBackend)
-    NumbaBackend._warm = True  # the instance below must not recurse
+    NumbaBackend._warm.add(cfg.dim)  # the instance below must not recurse
     b.__init__(cfg, kernel, init.mass, init.n_fluid, numba.get_num_threads())
     pairs = b.build_pairs(init.position)
     vel = np.zeros_like(init.position)
@@ -263,7 +268,7 @@ def warm_up() -> float:
     W.wall_sums(pairs.row_start, pairs.nbr, pairs.order, np.ascontiguousarray(init.position),
                 np.ascontiguousarray(vel), np.ascontiguousarray(init.density),
                 np.ascontiguousarray(rates.pressure), init.n_fluid, b.kid, b.kc, b.reach2,
-                np.zeros(nw), np.zeros(nw), np.zeros((2, nw)), np.zeros((2, nw)))
+                np.zeros(nw), np.zeros(nw), np.zeros((cfg.dim, nw)), np.zeros((cfg.dim, nw)))
     b.needs_rebuild(pairs, init.position)
     pairs.i  # the (i < j) pairs, for callers that want PairList's arrays
     pairs.fluid_sums(init.position, kernel, cfg.h, rates.pressure, init.mass / init.density,

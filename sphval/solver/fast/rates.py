@@ -28,6 +28,12 @@ Per-particle inputs (pressure over rho^2, velocity, density, R/rho) are arrays c
 *before* a pass, for fluid and wall particles alike: a wall model that sets the walls'
 pressure or velocity in its own pass plugs in without touching these loops.
 
+``dim_tag`` is a tuple of ``dim`` zeros. Numba compiles one machine-code version of a
+function per argument type, and a tuple's length is part of its type: each pass is compiled
+once for 2D and once for 3D with ``dim = len(dim_tag)`` a constant, so the z-component
+branches vanish from the 2D loops (the 2D force pass ~12 % faster than with ``dim`` read
+from the array's shape, interleaved A/B; the results are bit-identical).
+
 Arrays are (dim, N) in the internal (cell-sorted) order. The NumPy reference multiplies a
 uniform mass or volume after summing (``PairWeights``); these loops do the same
 (``uniform_*`` flags), so both backends differ only in the order of each particle's sum.
@@ -114,9 +120,10 @@ def visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, 
 @njit(cache=True, error_model="numpy", parallel=True)
 def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid,
                  kc, reach2, use_delta, two_delta_h_c, eps2, out, F_pairs, nbr_in, len_in,
-                 have_F, store_F):
+                 have_F, store_F, dim_tag):
     """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid]."""
-    dim, n = X.shape
+    n = X.shape[1]
+    dim = len(dim_tag)  # a compile-time constant (module docstring)
     m0 = mass[0]
     # the fluid rows, then the wall rows (few of which have neighbours): a prange splits
     # its range evenly between the threads, and one range over both would give the
@@ -160,12 +167,14 @@ def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass,
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid, kc,
-                reach2, l2, ci_l2, R_over_rho, nu_t, F_pairs, nbr_in, len_in, have_F, store_F):
+                reach2, l2, ci_l2, R_over_rho, nu_t, F_pairs, nbr_in, len_in, have_F, store_F,
+                dim_tag):
     """Strain rate S_kl = -sum_b V_b (U_ab)_(k (r_ab)_l) F at every fluid particle, then
     nu_t = l^2 sqrt(2 S:S) (eq. (6)), k = C_I l^2 2 S:S (Yoshizawa), R = 2 nu_t S - 2/3 k I
     (eq. (5)), stored as R/rho (components (0,0), (0,1), [(0,2)], (1,1), [(1,2), (2,2)]).
     Wall rows are left as they are (zero: R is carried by fluid particles only)."""
-    dim, n = X.shape
+    n = X.shape[1]
+    dim = len(dim_tag)  # a compile-time constant (module docstring)
     v0 = volume[0]
     if store_F and not have_F:  # the in-support lists and F of the wall rows (no strain)
         for a in prange(n_fluid, n):
@@ -278,11 +287,12 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
 @njit(cache=True, error_model="numpy", parallel=True)
 def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, n_fluid,
                kid, kc, reach2, eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity,
-               A, F_pairs, nbr_in, len_in, have_F, store_F):
+               A, F_pairs, nbr_in, len_in, have_F, store_F, dim_tag):
     """dU_a/dt = sum_b m_b [eq. (11) + eq. (12) + eq. (13) (+ artificial viscosity)] - g,
     eq. (14), for every particle (walls too: their sum is the force the fluid exerts on
     them, which gives the force on an obstacle)."""
-    dim, n = X.shape
+    n = X.shape[1]
+    dim = len(dim_tag)  # a compile-time constant (module docstring)
     m0 = mass[0]
     # the fluid rows, then the wall rows (few of which have neighbours): a prange splits
     # its range evenly between the threads, and one range over both would give the
