@@ -27,14 +27,15 @@ from ..solver.simulation import kernel_for
 # Per CPU-second because the VM was shared: wall-clock rates were lower and say more about
 # the load than the code.
 NUMBA_RATES_2D = ((1.8e3, 1.37e6), (7.4e3, 1.48e6), (1.67e4, 1.06e6), (2.5e4, 0.99e6))
-# 3D: column-3d 0.04 m to 0.4 s 0.98e6, 0.02 m to 0.08 s 0.65e6, 0.01 m 0.37e6 (5 steps of
-# bench: the run to 1 s was out of reach then).
-NUMBA_RATES_3D = ((1.0e4, 0.98e6), (4.3e4, 0.65e6), (2.2e5, 0.35e6))
-# 2 threads vs 1: the CPU time per step was the same (18.5 vs 20.4 ms at 1 mm), so the loss is
-# the serial part (the NumPy per-step work and the counting sorts, ~7 % of a step in the
-# profile): Amdahl gives 0.93 on 2 cores; 0.9 is used. Not measured in wall time (no core
-# was free on the shared VM).
-NUMBA_PARALLEL_EFFICIENCY = 0.9
+# 3D: column-3d 0.04 m to 0.4 s 0.98e6 (an earlier session); 0.02 m 0.71e6 and 0.01 m
+# 0.47e6 (`sphval bench`, quiet machine, 40 and 10 steps); the whole yeh-petroff-3d run at
+# 0.01 m to 1 s (180 k particles, 12 650 steps, 2 threads) ran at 0.36e6 per CPU-second.
+NUMBA_RATES_3D = ((1.0e4, 0.98e6), (4.3e4, 0.71e6), (2.2e5, 0.45e6))
+# 2 threads vs 1, measured (bench, interleaved, quiet machine): 2D 1 mm 1.27-1.45x, 3D 0.02 m
+# 1.5-1.6x, 0.01 m 1.43x; the whole 0.01 m run 0.565e6 on 2 threads against ~0.47e6 on one.
+# The serial NumPy work of a step (integrator, EOS, copies: 10-15 % of it) and memory
+# bandwidth shared by the two cores take the rest. 0.7 per thread is used.
+NUMBA_PARALLEL_EFFICIENCY = 0.7
 
 # Measured throughput, particle-steps per second on one core of the reference machine
 # (2-core x86 VM, sphval 0.1.0, default scheme; whole runs with the other core busy, so
