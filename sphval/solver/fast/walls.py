@@ -25,6 +25,7 @@ from math import sqrt
 from numba import njit, prange
 
 from .kernels import kernel_w
+from .rates import pair_offset
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -68,14 +69,7 @@ def wall_sums(row_start, nbr, order, position, velocity, density, pressure, n_fl
             if b >= n_fluid:  # the list holds no wall-wall pairs; kept as the reference's fw
                 continue
             f = order[b]
-            r0 = xw0 - position[0, f]
-            r1 = xw1 - position[1, f]
-            rr = r0 * r0
-            rr = rr + r1 * r1
-            r2c = 0.0
-            if dim == 3:
-                r2c = xw2 - position[2, f]
-                rr = rr + r2c * r2c
+            r0, r1, r2c, rr = pair_offset(position, xw0, xw1, xw2, f, dim)  # r_w - r_f
             if rr >= reach2:  # pair_geometry keeps r^2 < reach * reach
                 continue
             wgt = kernel_w(kid, kc, sqrt(rr))
