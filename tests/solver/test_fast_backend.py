@@ -200,6 +200,19 @@ def _run(case, overrides, execution, steps):
     return simulate(cfg, max_steps=steps, execution=execution)
 
 
+def assert_round_off_agreement(ref, fast, steps):
+    """Both runs made ``steps`` steps and their final states differ by round-off only:
+    positions within 1e-13 of the tank size, velocities within 1e-11 of the fastest
+    particle's speed, density within 1e-13 rho0."""
+    assert ref.n_steps == fast.n_steps == steps
+    a, b = ref.final_state, fast.final_state
+    assert a.t == pytest.approx(b.t, rel=1e-12)
+    L = ref.config.tank_length
+    assert np.max(np.abs(a.position - b.position)) <= 1e-13 * L
+    assert np.max(np.abs(a.velocity - b.velocity)) <= 1e-11 * np.max(np.abs(a.velocity))
+    assert np.max(np.abs(a.density - b.density)) <= 1e-13 * ref.config.rho0
+
+
 @pytest.mark.parametrize("case,dx", [("dry-bed-1", 0.01), ("column-3d", 0.05)])
 def test_100_steps_agree_to_round_off(case, dx):
     """After 100 steps the backends differ only by round-off that grew from ~1e-16:
@@ -208,13 +221,7 @@ def test_100_steps_agree_to_round_off(case, dx):
     leaves 100-1000x for growth, a real difference in a term is many orders larger)."""
     ref = _run(case, {"dx": dx}, Execution("numpy"), 100)
     fast = _run(case, {"dx": dx}, Execution("numba", 2), 100)
-    assert ref.n_steps == fast.n_steps == 100
-    a, b = ref.final_state, fast.final_state
-    assert a.t == pytest.approx(b.t, rel=1e-12)
-    L = ref.config.tank_length
-    assert np.max(np.abs(a.position - b.position)) <= 1e-13 * L
-    assert np.max(np.abs(a.velocity - b.velocity)) <= 1e-11 * np.max(np.abs(a.velocity))
-    assert np.max(np.abs(a.density - b.density)) <= 1e-13 * ref.config.rho0
+    assert_round_off_agreement(ref, fast, 100)
     for ra, rb in zip(ref.rows, fast.rows):
         assert ra["x_front_m"] == pytest.approx(rb["x_front_m"], abs=1e-12)
 

@@ -17,6 +17,7 @@ from sphval.solver.geometry import GATE, initial_state
 from sphval.solver.neighbours import build_pairs
 from sphval.solver.simulation import kernel_for, simulate, wall_context
 from test_fast_backend import _perturbed as perturbed_fluid
+from test_fast_backend import _run, assert_round_off_agreement
 
 TOL = 1e-12  # one rate evaluation, relative to the largest value of the field
 
@@ -209,11 +210,6 @@ def test_the_rebuild_sees_the_gate_move():
 
 
 # ----------------------------------------------------------------------------- runs
-def _run(case, overrides, execution, steps):
-    cfg = resolve(case, dict(overrides, t_end=100.0, sample_interval=100.0, snapshot_times=()))
-    return simulate(cfg, max_steps=steps, execution=execution)
-
-
 RUNS = {
     "fixed-hydrostatic": ("dry-bed-1", {"dx": 0.01, "wall_model": "fixed-hydrostatic"}),
     "adami": ("dry-bed-1", {"dx": 0.01, "wall_model": "adami"}),
@@ -235,13 +231,8 @@ def test_100_steps_agree_to_round_off(name):
     ref = _run(case, over, Execution("numpy"), 100)
     fast = _run(case, over, Execution("numba", 2), 100)
     assert "fallback" not in fast.execution and fast.execution.get("backend", "numba") == "numba"
-    assert ref.n_steps == fast.n_steps == 100
-    a, b = ref.final_state, fast.final_state
-    assert a.t == pytest.approx(b.t, rel=1e-12)
-    L = ref.config.tank_length
-    assert np.max(np.abs(a.position - b.position)) <= 1e-13 * L
-    assert np.max(np.abs(a.velocity - b.velocity)) <= 1e-11 * np.max(np.abs(a.velocity))
-    assert np.max(np.abs(a.density - b.density)) <= 1e-13 * ref.config.rho0
+    assert_round_off_agreement(ref, fast, 100)
+    a = ref.final_state
     if name.startswith("gate"):
         gate = ref.kind == GATE
         assert ref.final_state.position.shape == fast.final_state.position.shape
