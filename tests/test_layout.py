@@ -21,26 +21,30 @@ def _stage(module: str) -> int:
     return len(STAGES)  # sphval, sphval.cli, sphval.__main__: the top
 
 
-def _imports(path: Path) -> list[str]:
-    """The sphval modules a file imports (relative imports resolved)."""
-    rel = path.relative_to(ROOT.parent).with_suffix("")
-    parts = list(rel.parts)
-    package = parts[:-1] if parts[-1] != "__init__" else parts[:-1]
+def _resolve(path: Path, nodes) -> list[str]:
+    """The sphval modules named by the import statements among ``nodes`` of the file at
+    ``path`` (relative imports resolved; ``from pkg import mod`` names the module)."""
+    package = list(path.relative_to(ROOT.parent).with_suffix("").parts)[:-1]
     out = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in nodes:
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package[: len(package) - node.level + 1]
                 mod = ".".join(base + ([node.module] if node.module else []))
             else:
                 mod = node.module or ""
-            if mod.startswith("sphval"):
-                out += [f"{mod}.{a.name}" if (ROOT.parent / f"{mod}.{a.name}".replace(".", "/")).exists()
-                        or (ROOT.parent / (f"{mod}.{a.name}".replace(".", "/") + ".py")).exists()
-                        else mod for a in node.names]
+            for a in node.names:
+                full = f"{mod}.{a.name}"
+                sub = ROOT.parent / full.replace(".", "/")
+                out.append(full if sub.is_dir() or sub.with_suffix(".py").exists() else mod)
         elif isinstance(node, ast.Import):
-            out += [a.name for a in node.names if a.name.startswith("sphval")]
-    return out
+            out += [a.name for a in node.names]
+    return [m for m in out if m.startswith("sphval")]
+
+
+def _imports(path: Path) -> list[str]:
+    """The sphval modules a file imports (relative imports resolved)."""
+    return _resolve(path, ast.walk(ast.parse(path.read_text(encoding="utf-8"))))
 
 
 FILES = sorted(ROOT.rglob("*.py"))
@@ -78,26 +82,7 @@ def _top_level_imports(path: Path) -> list[str]:
         if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.dump(node.test):
             continue
         nodes += [n for n in ast.walk(node) if isinstance(n, (ast.Import, ast.ImportFrom))]
-    mini = ast.Module(body=nodes, type_ignores=[])
-    tmp = path.with_name(path.name)  # resolve relative imports as _imports does
-    out = []
-    rel = tmp.relative_to(ROOT.parent).with_suffix("")
-    parts = list(rel.parts)
-    package = parts[:-1]
-    for node in ast.walk(mini):
-        if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package[: len(package) - node.level + 1]
-                mod = ".".join(base + ([node.module] if node.module else []))
-            else:
-                mod = node.module or ""
-            for a in node.names:
-                full = f"{mod}.{a.name}"
-                sub = ROOT.parent / full.replace(".", "/")
-                out.append(full if sub.is_dir() or sub.with_suffix(".py").exists() else mod)
-        elif isinstance(node, ast.Import):
-            out += [a.name for a in node.names]
-    return [m for m in out if m.startswith("sphval")]
+    return _resolve(path, nodes)
 
 
 def test_no_import_cycles():
