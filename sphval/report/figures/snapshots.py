@@ -59,6 +59,12 @@ def draw_snapshot(ax, snap, run: Run, vmax: float, size: float):
     return sc
 
 
+def fluid_speed_max(snaps) -> float:
+    """The largest fluid speed over ``snaps`` (the shared colour scale), 1 when all rest."""
+    return max(float(np.sqrt(np.sum(s["velocity"][:, s["kind"] == 0] ** 2, axis=0)).max(initial=0))
+               for s in snaps) or 1.0
+
+
 def snapshot_figure(fw: FigureWriter, stem: str, run: Run, max_panels: int = 4,
                     max_points: int = MAX_POINTS_3D):
     """Particle snapshots of ``run``: 2D, one x-z panel per time with the shallow-water
@@ -72,8 +78,7 @@ def snapshot_figure(fw: FigureWriter, stem: str, run: Run, max_panels: int = 4,
     if int(snaps[0]["dim"]) != 2:
         fw.notes.append(f"{run.label}: snapshots have dim = {int(snaps[0]['dim'])}; not drawn")
         return None
-    vmax = max(float(np.sqrt(np.sum(s["velocity"][:, s["kind"] == 0] ** 2, axis=0)).max(initial=0))
-               for s in snaps) or 1.0
+    vmax = fluid_speed_max(snaps)
     n = int((snaps[0]["kind"] == 0).sum())
     size = float(np.clip(4000.0 / max(n, 1), 0.3, 12.0))
     tank = float(run.config.get("tank_length", 1.0))
@@ -111,8 +116,7 @@ def snapshot_gif(fw: FigureWriter, stem: str, run: Run,
     snaps = [load_snapshot(p) for p in paths]
     if int(snaps[0]["dim"]) != 2:
         return None
-    vmax = max(float(np.sqrt(np.sum(s["velocity"][:, s["kind"] == 0] ** 2, axis=0)).max(initial=0))
-               for s in snaps) or 1.0
+    vmax = fluid_speed_max(snaps)
     n = int((snaps[0]["kind"] == 0).sum())
     size = float(np.clip(1500.0 / max(n, 1), 0.2, 6.0))
     tank = float(run.config.get("tank_length", 1.0))
