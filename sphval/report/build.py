@@ -749,7 +749,8 @@ def _build_into(report_dir: Path, name: str, results_dir: Path, t0: float,
     fw = F.FigureWriter(report_dir)
     completed, failed, unfinished = scan_runs(results_dir, name)
     found = {r.key for r in completed + failed}
-    missing = [(k, label) for k, label in declared_runs(results_dir, name) if k not in found]
+    missing = [(k, label) for k, label in declared_runs(results_dir, name) or []
+               if k not in found]
     labels = short_labels(completed + failed)
     for r in completed + failed:  # short labels everywhere; the full one in the provenance
         r.full_label, r.label = r.label, labels[r.key]

@@ -191,12 +191,12 @@ class Run:
         return rundir.snapshot_paths(self.path)
 
 
-def declared_runs(results_dir, name: str) -> list[tuple[str, str]]:
+def declared_runs(results_dir, name: str) -> list[tuple[str, str]] | None:
     """(key, label) of every run experiment ``name`` declared at its last sweep
-    (``experiments/NAME.json``); empty when there is no readable manifest."""
+    (``experiments/NAME.json``); None when there is no readable manifest."""
     manifest = _read_json(Path(results_dir) / "experiments" / f"{name}.json")
     if manifest is None or not isinstance(manifest.get("runs"), list):
-        return []
+        return None
     return [(str(r.get("key")), str(r.get("label", r.get("key")))) for r in manifest["runs"]
             if isinstance(r, dict)]
 
@@ -214,10 +214,8 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
         return completed, failed, unfinished
     # the experiment's runs as of its last sweep (experiments/NAME.json): a run the file no
     # longer contains is not shown, and a run whose run.json is unreadable is still found
-    manifest = _read_json(Path(results_dir) / "experiments" / f"{name}.json")
-    keys = None
-    if manifest is not None and isinstance(manifest.get("runs"), list):
-        keys = {str(r.get("key")) for r in manifest["runs"] if isinstance(r, dict)}
+    declared = declared_runs(results_dir, name)
+    keys = None if declared is None else {key for key, _ in declared}
     for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
         if keys is not None and d.name not in keys:
             continue
