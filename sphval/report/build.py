@@ -553,7 +553,8 @@ def _impact_tables(forces, velocities, axes) -> str:
         for rec in sorted(forces, key=by_key):
             r, m = rec.run, rec.metrics or {}
             cells = [esc(r.label), f'<span class="mono">{esc(r.key)}</span>', esc(r.case)]
-            if rec.compared:
+            # compared, or the simulated force's own metrics (another layout: exp cells "–")
+            if rec.compared or m.get("onset_sim_s") is not None:
                 w = m.get("quasi_steady_window_after_onset_s")
                 wtxt = "–" if not w else f"{num(w[0], 'g')}–{num(w[1], 'g')}"
                 why = m.get("reason")
@@ -564,7 +565,9 @@ def _impact_tables(forces, velocities, axes) -> str:
                           num(m.get("peak_time_after_onset_exp_s")), wtxt,
                           num(m.get("quasi_steady_sim_N"), reason=why),
                           num(m.get("quasi_steady_exp_N")),
-                          num(m.get("quasi_steady_ratio"), reason=why), esc(why or "")]
+                          num(m.get("quasi_steady_ratio"), reason=why),
+                          esc("; ".join(x for x in (why, None if rec.compared else rec.reason)
+                                        if x))]
             else:
                 cells += ["not compared (time from release)"] + ["–"] * 11 \
                     + [esc(rec.reason or "not compared")]
@@ -619,7 +622,9 @@ def _impact3d_section(fw, runs3d: list[Run], axes, cites: set) -> str:
            "at t = 0, the experiment's own origin. Only runs in the Yeh &amp; Petroff layout "
            "are compared; other 3D runs (e.g. <code>column-3d</code>, the paper's layout) "
            "show their force against the time from release, without the experiment, and the "
-           "tables give the reason.</p>"]
+           "force table gives their own onset, peak and quasi-steady level (the same "
+           "smoothing and window after their own onset) with the reason they are not "
+           "compared.</p>"]
     for r in runs3d:
         if not r.snapshot_paths():
             continue

@@ -207,15 +207,20 @@ def _analytical(cfg: dict, case: Case, t, fronts: dict[str, np.ndarray], a, H0, 
 
 def _impact(cfg: dict, case: Case, ts: pd.DataFrame) -> dict | None:
     """Force on the column and probe velocity against Yeh & Petroff (cases that declare it,
-    with a column or a probe); None when the run has neither record."""
+    with a column or a probe); None when the run has neither record. A run in another
+    layout (the paper's column-3d) gets the simulated force's own metrics, no reference."""
     has_force = rundir.FORCE_COLUMN in ts.columns
     has_probe = rundir.PROBE_U_COLUMN in ts.columns
     if case.compare.impact != "yeh-petroff" or not (has_force or has_probe):
         return None
     why = impact.geometry_mismatch(cfg)
-    if why is not None:
-        return {"reason": f"not compared with Yeh & Petroff: {why}"}
     t = ts["t_s"].to_numpy(dtype=float)
+    if why is not None:  # another layout: the simulated force alone (no reference)
+        out = {"reason": f"not compared with Yeh & Petroff: {why}"}
+        if has_force:
+            out["force"] = {"reference": None, **impact.simulated_force_metrics(
+                t, ts[rundir.FORCE_COLUMN].to_numpy(dtype=float))}
+        return out
     out: dict[str, Any] = {"reason": None}
     if has_force:
         ref = load_reference("yeh-petroff-force")

@@ -97,39 +97,62 @@ def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-def force_metrics(t_sim, f_sim, t_exp, f_exp) -> dict:
-    """Peak force, its time and the quasi-steady level, simulation against experiment, each
-    on its own time axis shifted so that its force onset is at t = 0."""
+def _force_alignment() -> str:
+    return (f"force onset (first time the smoothed force reaches {ONSET_FRACTION:g} of its "
+            "peak) at t = 0")
+
+
+def simulated_force_metrics(t_sim, f_sim) -> dict:
+    """The simulation's half of :func:`force_metrics`, for a run with no experiment to
+    compare with (the paper's column layout): force onset on the run's own clock (from the
+    release), smoothed peak and its time after onset, and the mean over the same
+    quasi-steady window after onset. The keys are those of :func:`force_metrics`."""
     onset_sim = force_onset_time(t_sim, f_sim)
-    onset_exp = force_onset_time(t_exp, f_exp)
-    out = {"alignment": "force onset (first time the smoothed force reaches "
-                        f"{ONSET_FRACTION:g} of its peak) at t = 0",
-           "smoothing_s": SMOOTHING_S,
-           "onset_sim_s": _num(onset_sim), "onset_exp_s": _num(onset_exp), "reason": None}
-    if not (math.isfinite(onset_sim) and math.isfinite(onset_exp)):
+    out = {"alignment": _force_alignment() + " (simulation only)", "smoothing_s": SMOOTHING_S,
+           "onset_sim_s": _num(onset_sim), "reason": None}
+    if not math.isfinite(onset_sim):
         out["reason"] = "the simulated force never becomes positive (no impact yet)"
         return out
     ps, tps = _peak(t_sim, f_sim)
-    pe, tpe = _peak(t_exp, f_exp)
     w0, w1 = QUASI_STEADY_WINDOW_S
     t_sim_end = float(np.nanmax(np.asarray(t_sim, dtype=float)))
     covered = onset_sim + w1 <= t_sim_end + 1e-12
     ts_s, fs_s = moving_average(t_sim, f_sim)
     qs = _mean_between(ts_s, fs_s, onset_sim + w0, onset_sim + w1) if covered else math.nan
-    te_s, fe_s = moving_average(t_exp, f_exp)
-    qe = _mean_between(te_s, fe_s, onset_exp + w0, onset_exp + w1)
-    out.update({
-        "peak_sim_N": _num(ps), "peak_exp_N": _num(pe),
-        "peak_ratio": _num(ps / pe) if pe else None,
-        "peak_time_after_onset_sim_s": _num(tps - onset_sim),
-        "peak_time_after_onset_exp_s": _num(tpe - onset_exp),
-        "quasi_steady_window_after_onset_s": [w0, w1],
-        "quasi_steady_sim_N": _num(qs), "quasi_steady_exp_N": _num(qe),
-        "quasi_steady_ratio": _num(qs / qe) if (qe and math.isfinite(qs)) else None,
-    })
+    out.update({"peak_sim_N": _num(ps), "peak_time_after_onset_sim_s": _num(tps - onset_sim),
+                "quasi_steady_window_after_onset_s": [w0, w1],
+                "quasi_steady_sim_N": _num(qs)})
     if not covered:
         out["reason"] = (f"the run ends at t = {t_sim_end:.3f} s, before the quasi-steady "
                          f"window (onset + {w1:g} s)")
+    return out
+
+
+def force_metrics(t_sim, f_sim, t_exp, f_exp) -> dict:
+    """Peak force, its time and the quasi-steady level, simulation against experiment, each
+    on its own time axis shifted so that its force onset is at t = 0."""
+    sim = simulated_force_metrics(t_sim, f_sim)
+    onset_exp = force_onset_time(t_exp, f_exp)
+    out = {"alignment": _force_alignment(), "smoothing_s": SMOOTHING_S,
+           "onset_sim_s": sim["onset_sim_s"], "onset_exp_s": _num(onset_exp), "reason": None}
+    if sim["onset_sim_s"] is None or not math.isfinite(onset_exp):
+        out["reason"] = "the simulated force never becomes positive (no impact yet)"
+        return out
+    pe, tpe = _peak(t_exp, f_exp)
+    w0, w1 = QUASI_STEADY_WINDOW_S
+    te_s, fe_s = moving_average(t_exp, f_exp)
+    qe = _mean_between(te_s, fe_s, onset_exp + w0, onset_exp + w1)
+    ps, qs = sim["peak_sim_N"], sim["quasi_steady_sim_N"]
+    out.update({
+        "peak_sim_N": ps, "peak_exp_N": _num(pe),
+        "peak_ratio": _num(ps / pe) if pe else None,
+        "peak_time_after_onset_sim_s": sim["peak_time_after_onset_sim_s"],
+        "peak_time_after_onset_exp_s": _num(tpe - onset_exp),
+        "quasi_steady_window_after_onset_s": [w0, w1],
+        "quasi_steady_sim_N": qs, "quasi_steady_exp_N": _num(qe),
+        "quasi_steady_ratio": _num(qs / qe) if (qe and qs is not None) else None,
+        "reason": sim["reason"],
+    })
     return out
 
 

@@ -463,3 +463,29 @@ def test_report_names_the_declared_runs_without_a_result(tiny_cache, tmp_path, r
     assert "1 of the experiment's runs have no result yet" in text
     assert "dry-bed-1 dx=0.0005" in text
     assert "not run yet" not in report[1]  # every run of the tiny sweep has its result
+
+
+def test_impact_table_gives_an_uncompared_layout_its_own_force_metrics():
+    """A run in the paper's column layout (not Yeh & Petroff): its row shows the simulated
+    onset, peak and plateau, the experiment's cells stay empty, and the reason is given."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from sphval.report.analysis import ImpactRecord
+    from sphval.report.build import _impact_tables
+    from sphval.report.html import esc, num
+    from sphval.validation import impact as I
+
+    t = np.linspace(0.0, 1.0, 1001)
+    f = np.where(t < 0.3, 0.0, 40.0 * np.exp(-(t - 0.3) / 0.1) + 12.0)
+    m = I.simulated_force_metrics(t, f)
+    why = "not compared with Yeh & Petroff: column_width = 0.4 m"
+    run = SimpleNamespace(case="column-3d", label="column-3d dx=0.01", key="0123456789abcdef")
+    html = _impact_tables([ImpactRecord(run, t, f, None, {"reference": None, **m}, why)], [], [])
+    row = html[html.index("column-3d dx=0.01"):]
+    row = row[:row.index("</tr>")]
+    for k in ("onset_sim_s", "peak_sim_N", "peak_time_after_onset_sim_s", "quasi_steady_sim_N"):
+        assert m[k] is not None and f">{num(m[k])}<" in row, k
+    assert "simulation only" in row and esc(why) in row
+    assert row.count(">–<") == 6  # onset, peak, peak time, plateau of the experiment; 2 ratios

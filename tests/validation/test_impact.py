@@ -107,4 +107,30 @@ def test_compare_reports_yeh_petroff_for_the_experiment_layout_only(tmp_path):
     assert "Impact on the column" in C.format_table(res)
     other = C.compare_run(_yp_run(tmp_path / "col", resolve("column-3d", {"dx": 0.04}).to_dict(),
                                   t, force, u))
-    assert "not compared" in other["impact"]["reason"] and "force" not in other["impact"]
+    # another layout: not compared, but the simulated force's own metrics, no reference
+    assert "not compared" in other["impact"]["reason"]
+    fo_other = other["impact"]["force"]
+    assert fo_other["reference"] is None and "onset_exp_s" not in fo_other
+    assert "peak_ratio" not in fo_other and "velocity" not in other["impact"]
+    for k in ("onset_sim_s", "peak_sim_N", "peak_time_after_onset_sim_s", "quasi_steady_sim_N"):
+        assert fo_other[k] == pytest.approx(fo[k], rel=1e-12)
+
+
+def test_simulated_force_metrics_are_the_simulation_half_of_force_metrics():
+    t = np.linspace(0, 1.0, 1001)
+    f = 1.3 * _bore_force(t, onset=0.25)
+    t_exp = np.linspace(0, 1.2, 1500)
+    both = I.force_metrics(t, f, t_exp, _bore_force(t_exp, onset=0.35))
+    sim = I.simulated_force_metrics(t, f)
+    assert sim["reason"] is None and "simulation only" in sim["alignment"]
+    for k in ("onset_sim_s", "peak_sim_N", "peak_time_after_onset_sim_s", "quasi_steady_sim_N"):
+        assert sim[k] == both[k]
+    # the peak of the 0.02 s moving average: below the raw 39 N spike, above the plateau
+    assert sim["peak_sim_N"] == pytest.approx(I.moving_average(t, f)[1].max(), rel=1e-12)
+    assert 1.3 * 17.0 < sim["peak_sim_N"] < 1.3 * 30.0
+    assert sim["quasi_steady_sim_N"] == pytest.approx(1.3 * 17.0, rel=0.02)
+    assert not any(k.endswith("_exp_s") or k.endswith("_exp_N") for k in sim)
+    short = I.simulated_force_metrics(t[:500], f[:500])  # ends before the window
+    assert short["quasi_steady_sim_N"] is None and "quasi-steady" in short["reason"]
+    none = I.simulated_force_metrics(t, np.zeros_like(t))
+    assert none.get("peak_sim_N") is None and "never becomes positive" in none["reason"]
