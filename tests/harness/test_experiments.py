@@ -129,7 +129,8 @@ def test_shipped_experiments_load(name):
 
 def test_every_shipped_file_is_listed():
     assert set(available_experiments()) >= {"default", "resolution", "smagorinsky", "kernels",
-                                             "paper", "ci", "3d", "3d-resolution"}
+                                             "paper", "ci", "3d", "3d-resolution",
+                                             "paper-dry-bed-1"}
 
 
 def test_shipped_contents():
@@ -145,8 +146,17 @@ def test_shipped_contents():
     assert {0.004, 0.002, 0.001, 0.0005} <= {r.cfg.dx for r in res.runs}
     three_res = load_experiment("3d-resolution")
     assert {(r.cfg.case, r.cfg.dx, r.cfg.t_end) for r in three_res.runs} == {
-        ("yeh-petroff-3d", dx, 1.0) for dx in (0.04, 0.02, 0.01)}
+        (case, dx, 1.0) for case in ("yeh-petroff-3d", "column-3d") for dx in (0.04, 0.02, 0.01)}
     paper = load_experiment("paper")
+    # the subsets share their runs' keys with the experiments they are part of
+    keys = lambda exp: {r.key for r in exp.runs}  # noqa: E731
+    paper_db1 = load_experiment("paper-dry-bed-1")
+    assert {(r.cfg.case, r.cfg.dx, r.cfg.kernel) for r in paper_db1.runs} == {
+        ("dry-bed-1", 0.001, "double-cosine"), ("dry-bed-1", 0.001, "wendland-c2")}
+    assert keys(paper_db1) <= keys(paper)
+    assert keys(paper_db1) & keys(res)  # the default run is resolution's a/100
+    assert {r.key for r in three_res.runs if r.cfg.case == "column-3d" and r.cfg.dx == 0.01} \
+        <= keys(paper)
     assert all(r.cfg.dx == (0.01 if r.cfg.dim == 3 else 0.001) for r in paper.runs)
     assert {r.cfg.case for r in paper.runs} == {"dry-bed-1", "dry-bed-2", "wet-bed", "hydrostatic-tank",
                                                 "column-3d"}
