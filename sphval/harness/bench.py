@@ -23,6 +23,7 @@ import time
 
 from ..solver.config import resolve
 from ..solver.execution import Execution, available_cores
+from ..solver.fast import WAIT_VARIABLES
 from ..solver.simulation import simulate
 
 DEFAULT_CASES = (("dry-bed-1", 0.0025), ("dry-bed-1", 0.001))
@@ -70,6 +71,8 @@ def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = N
                               for k, v in result.execution.get("phase_s", {}).items()},
         "setup_s": total - result.wall_time_s - result.execution.get("jit_s", 0.0),
         "peak_rss_mb": peak_rss_mb(),
+        # numba: threading layer and how idle threads wait (sphval.solver.fast.wait_settings)
+        "threading": result.execution.get("threading"),
     }
 
 
@@ -152,10 +155,21 @@ def format_rows(rows: list[dict], isolate: bool) -> str:
                      f"{rss:>13}{r['jit_s']:>7.1f}")
     if not isolate:
         lines.append("  * peak RSS of the process so far (use --isolate for each run's own)")
+    wait = next((r["threading"] for r in rows if r.get("threading")), None)
+    if wait:
+        lines.append("  numba threads: " + threading_line(wait))
     lines.append("  where the time goes, ms per step (% of the step); " + PHASE_NOTE)
     for r in rows:
         lines.append(f"  {r['backend']:<8}{r['threads']:>7}  " + phase_profile(r))
     return "\n".join(lines)
+
+
+def threading_line(threading: dict) -> str:
+    """The threading layer and the idle-wait variables, e.g. ``omp layer; OMP_WAIT_POLICY=
+    passive, GOMP_SPINCOUNT unset`` (spinning is an opt-in: sphval.solver.fast)."""
+    waits = ", ".join(f"{k}={threading[k]}" if threading.get(k) is not None else f"{k} unset"
+                      for k in WAIT_VARIABLES)
+    return f"{threading.get('layer')} layer; {waits}"
 
 
 PHASE_NOTE = ("neighbours: rebuild test and rebuilds;\n  per-particle: EOS, wall pressure, "

@@ -50,6 +50,7 @@ class NumpyBackend:
         self.radius = kernel.support * cfg.h + self.skin
         self.jit_s = 0.0
         self.threads = 1
+        self.threading = None  # one core, no thread pool
         self.fallback = None  # why the NumPy backend runs where numba was asked for
         self.clock = PhaseClock()
 

@@ -297,6 +297,9 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                             gate_removed_at=gate_removed_at,
                             execution={**execution.to_dict(), "threads": backend.threads,
                                        "jit_s": backend.jit_s,
+                                       # threading layer and idle-wait settings (speed only)
+                                       **({"threading": backend.threading}
+                                          if getattr(backend, "threading", None) else {}),
                                        # wall seconds of the time loop per phase (profile)
                                        "phase_s": {k: round(v, 6) for k, v in
                                                    backend.clock.seconds.items()},

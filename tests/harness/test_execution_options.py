@@ -83,3 +83,31 @@ def test_bad_thread_environment_exit_2(monkeypatch, tmp_path, capsys):
     assert rc == 2
     assert "SPHVAL_THREADS" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_threading_settings_are_recorded_and_shown(tmp_path, capsys):
+    """A numba run's meta.json says how its threads wait (the package default: passive, an
+    explicit GOMP_SPINCOUNT in the environment recorded as given); bench prints it."""
+    import os
+
+    from sphval.harness.bench import threading_line
+    from sphval.solver.fast import WAIT_VARIABLES, wait_settings
+
+    out = tmp_path / "run"
+    assert main(["run", "dry-bed-1", "--dx", "0.02", "--t-end", "0.002", "--backend", "numba",
+                 "--threads", "1", "--out", str(out)]) == 0
+    threading = json.loads((out / "meta.json").read_text())["execution"]["threading"]
+    assert set(threading) == {"layer", *WAIT_VARIABLES}
+    assert threading["layer"] and threading["OMP_WAIT_POLICY"] == os.environ["OMP_WAIT_POLICY"]
+    assert {k: threading[k] for k in WAIT_VARIABLES} == wait_settings()
+    line = threading_line({"layer": "omp", "OMP_WAIT_POLICY": "passive",
+                           "GOMP_SPINCOUNT": None})
+    assert line == "omp layer; OMP_WAIT_POLICY=passive, GOMP_SPINCOUNT unset"
+    numpy_out = tmp_path / "np"
+    assert main(["run", "dry-bed-1", "--dx", "0.02", "--t-end", "0.002", "--backend", "numpy",
+                 "--out", str(numpy_out)]) == 0
+    assert "threading" not in json.loads((numpy_out / "meta.json").read_text())["execution"]
+    capsys.readouterr()
+    assert main(["bench", "--dx", "0.02", "--steps", "2", "--repeat", "1", "--backend", "numba",
+                 "--threads", "1"]) == 0
+    assert "numba threads: " + threading_line(threading) in capsys.readouterr().out

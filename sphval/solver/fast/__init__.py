@@ -17,4 +17,21 @@ import os
 # spinning worker takes the core the other worker needs, and two threads then ran 5-10x
 # slower than one (measured on the 2-core reference VM under load). Set before numba
 # starts its threading layer; an explicit setting in the environment wins.
+#
+# The price on an otherwise idle machine: each of the ~15 parallel regions of a step wakes
+# its sleeping worker. On the 2-core VM, dry-bed-1 at 1 mm on 2 threads took 10.9 ms per
+# step with this default and 8.75 ms with GOMP_SPINCOUNT=10000000 (libgomp spins ~0.1 s
+# before it sleeps; medians of 13 interleaved pairs, the machine otherwise idle), but
+# 18-22 ms against 53-61 ms when three other single-thread runs shared the two cores. So
+# spinning is an opt-in for a dedicated machine: set GOMP_SPINCOUNT (libgomp honours it
+# under the passive policy too). Either way the results are bit-identical: only the
+# waiting differs. Each run records the settings in meta.json (execution.threading).
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
+# the environment variables that set how idle threads wait (recorded with each run)
+WAIT_VARIABLES = ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")
+
+
+def wait_settings() -> dict:
+    """The idle-thread wait settings in effect (unset variables as None)."""
+    return {name: os.environ.get(name) for name in WAIT_VARIABLES}

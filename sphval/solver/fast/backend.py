@@ -31,6 +31,7 @@ from ..kernels import make_kernel
 from ..eos import pressure_from_density
 from ..walls import adami_from_sums, fixed_hydrostatic_wall_pass, free_slip_from_sums
 from . import rates as R
+from . import wait_settings
 from . import walls as W
 from .cells import NeighbourList, build_neighbours, needs_rebuild
 from .kernels import kernel_constants
@@ -92,6 +93,8 @@ class NumbaBackend:
         self.ncomp = self.dim * (self.dim + 1) // 2
         self.dim_tag = (0,) * self.dim  # selects the passes compiled for this dimension
         self.threads = _set_threads(threads)
+        # how the threads run and wait (speed only; recorded in meta.json)
+        self.threading = {"layer": numba.threading_layer(), **wait_settings()}
         t0 = time.perf_counter()
         if self.dim not in NumbaBackend._warm:
             warm_up(self.dim)
