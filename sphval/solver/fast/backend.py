@@ -182,10 +182,16 @@ class NumbaBackend:
         X = np.empty((dim, n))
         U = np.empty((dim, n))
         rho = np.empty(n)
-        R.gather_state(np.ascontiguousarray(position), np.ascontiguousarray(velocity),
-                       np.ascontiguousarray(density), order, X, U, rho)
         pr2 = np.empty(n)
-        R.gather_scalar(p_over_rho2, order, pr2)
+        if self.use_turb:  # the strain pass's volumes m/rho
+            volume = self.mass / density
+            uniform_volume = bool(np.all(volume == volume.flat[0]))
+            vol = np.empty(n)
+        else:
+            volume = vol = np.empty(0)
+        R.gather_state(np.ascontiguousarray(position), np.ascontiguousarray(velocity),
+                       np.ascontiguousarray(density), p_over_rho2, volume, order, X, U, rho,
+                       pr2, vol, self.use_turb)
         mass = self._mass_of(pairs)
         # the first pass on this geometry evaluates F over the full rows and keeps the
         # in-support slots; the passes after it read those compacted rows
@@ -197,28 +203,21 @@ class NumbaBackend:
         if self.use_turb:
             Rr = np.zeros((self.ncomp, n))
             nu_t = np.zeros(n)
-            volume = self.mass / density
-            uniform_volume = bool(np.all(volume == volume.flat[0]))
-            vol = np.empty(n)
-            R.gather_scalar(volume, order, vol)
             R.strain_pass(pairs.row_start, full_len, full_nbr, X, U, rho, vol, uniform_volume,
                           nf, self.kid, self.kc, self.reach2, self.l2, self.ci_l2, Rr, nu_t,
-                          F, nbr_in, len_in, False, True, self.dim_tag)
+                          F, nbr_in, len_in, False, True, self.dim_tag, numba.get_num_threads())
             nu_t_max = float(nu_t[:nf].max(initial=0.0))
             t = self.clock.add("strain", t)
         else:
             Rr = np.zeros((1, 1))
-        A = np.empty((dim, n))
+        acc = np.empty((dim, n))  # written in the original order by the pass
         row_len, nbr = (len_in, nbr_in) if self.use_turb else (full_len, full_nbr)
         R.force_pass(pairs.row_start, row_len, nbr, X, U, rho, pr2, mass, self.uniform_mass, nf,
                      self.kid, self.kc, self.reach2, self.eight_mu, self.eps2,
                      cfg.artificial_viscosity == "monaghan", self.alpha_c_h, self.use_turb, Rr,
-                     cfg.gravity, A, F, nbr_in, len_in, self.use_turb, not self.use_turb,
-                     self.dim_tag)
-        t = self.clock.add("force", t)
-        acc = np.empty((dim, n))
-        R.scatter_vector(A, order, acc)
-        self.clock.add("per-particle", t)
+                     cfg.gravity, order, acc, F, nbr_in, len_in, self.use_turb,
+                     not self.use_turb, self.dim_tag, numba.get_num_threads())
+        self.clock.add("force", t)
         return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho,
                          pairs.F_generation, velocity)
 
@@ -229,7 +228,7 @@ class NumbaBackend:
         dim, n = rates.X.shape
         U = np.empty((dim, n))
         R.gather_vector(np.ascontiguousarray(velocity), pairs.order, U)
-        out_internal = np.empty(n)
+        out = np.empty(n)  # written in the original order by the pass
         mass = self._mass_of(pairs)
         # F of this geometry is still in the list's buffer unless another force pass on
         # the same list has overwritten it since (then it is evaluated again)
@@ -239,10 +238,8 @@ class NumbaBackend:
         R.density_pass(pairs.row_start, row_len, nbr, rates.X, U, rates.rho, mass,
                        mass / rates.rho, self.uniform_mass, self.nf, self.kid, self.kc,
                        self.reach2, self.cfg.density_diffusion == "delta-sph",
-                       self.two_delta_h_c, self.eps2, out_internal, F, nbr_in, len_in, fresh,
-                       False, self.dim_tag)
-        out = np.empty(n)
-        R.scatter_scalar(out_internal, pairs.order, out)
+                       self.two_delta_h_c, self.eps2, pairs.order, out, F, nbr_in, len_in,
+                       fresh, False, self.dim_tag, numba.get_num_threads())
         self.clock.add("density", t)
         return out
 

@@ -1,9 +1,19 @@
 """The fused per-particle gather loops of the Numba backend: one pass per barrier.
 
-Each pass is a parallel loop over particles (``prange``); particle a sums the pair terms
-of :mod:`sphval.solver.fast.pairs` over its own CSR row in a fixed order, so there are no
+Each pass is a parallel loop over particles; particle a sums the pair terms of
+:mod:`sphval.solver.fast.pairs` over its own CSR row in a fixed order, so there are no
 atomics, no races, and the result does not depend on the number of threads (tested bit
 for bit). A pass writes only particle a's entries.
+
+*Chunks.* Each pass is one parallel region: a ``prange`` over ``n_chunks`` chunks (the
+caller passes the thread count; reading it inside would stop Numba caching the code),
+chunk c taking an equal share of the fluid rows and then of the wall rows
+(:func:`chunk_range`; one range over both would give the thread holding the walls, few of
+which have neighbours, far less work). The passes write their results straight to the
+original particle order (``out[order[a]]``), and one gather copies every input of a force
+pass to the internal order, so a step has 5 parallel regions rather than 12: each region
+wakes the idle threads, which sleep between regions (``OMP_WAIT_POLICY=passive``,
+:mod:`sphval.solver.fast`). Which thread runs a chunk does not change any number.
 
 * :func:`density_pass` - eq. (10) plus the optional delta-SPH term, on the geometry of the
   last force pass and the velocity the integrator passes in
@@ -117,58 +127,67 @@ def visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, 
     return b, r0, r1, r2c, rr, F, inside, k
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def chunk_range(c, n_chunks, lo, hi):
+    """Rows [a0, a1) of chunk c when rows lo..hi-1 are split into n_chunks equal parts."""
+    size = hi - lo
+    return lo + (size * c) // n_chunks, lo + (size * (c + 1)) // n_chunks
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid,
-                 kc, reach2, use_delta, two_delta_h_c, eps2, out, F_pairs, nbr_in, len_in,
-                 have_F, store_F, dim_tag):
-    """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid]."""
+                 kc, reach2, use_delta, two_delta_h_c, eps2, order, out, F_pairs, nbr_in,
+                 len_in, have_F, store_F, dim_tag, n_chunks):
+    """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid],
+    written to ``out`` in the original order (``out[order[a]]``)."""
     n = X.shape[1]
     dim = len(dim_tag)  # a compile-time constant (module docstring)
     m0 = mass[0]
-    # the fluid rows, then the wall rows (few of which have neighbours): a prange splits
-    # its range evenly between the threads, and one range over both would give the
-    # thread holding the walls far less work
-    for part in range(2):
-        lo = 0 if part == 0 else n_fluid
-        hi = n_fluid if part == 0 else n
-        for a in prange(lo, hi):
-            xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
-            rho_a = rho[a]
-            fluid_a = a < n_fluid
-            s = 0.0
-            start = row_start[a]
-            k = start
-            for m in range(start, start + row_len[a]):
-                b, r0, r1, r2c, rr, F, inside, k = visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid,
-                                                              kc, reach2, F_pairs, have_F,
-                                                              store_F, nbr_in, k)
-                if not inside:
-                    continue  # a skin slot: outside the support, the reference drops it
-                dot = (ua0 - U[0, b]) * r0
-                dot = dot + (ua1 - U[1, b]) * r1
-                if dim == 3:
-                    dot = dot + (ua2 - U[2, b]) * r2c
-                q = continuity_pair(dot, F)
-                if use_delta:
-                    mq = (m0 if uniform_mass else mass[b]) * q
-                    if fluid_a and b < n_fluid:
-                        psi = density_diffusion_pair(rho_a, rho[b], two_delta_h_c, rr, F, eps2)
-                        s += mq + volume[b] * psi
+    # one parallel region (module docstring: chunks); each chunk takes an equal share of the
+    # fluid rows, then of the wall rows (few of which have neighbours)
+    for c in prange(n_chunks):
+        for part in range(2):
+            lo = 0 if part == 0 else n_fluid
+            hi = n_fluid if part == 0 else n
+            a0, a1 = chunk_range(c, n_chunks, lo, hi)
+            for a in range(a0, a1):
+                xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
+                rho_a = rho[a]
+                fluid_a = a < n_fluid
+                s = 0.0
+                start = row_start[a]
+                k = start
+                for m in range(start, start + row_len[a]):
+                    b, r0, r1, r2c, rr, F, inside, k = visit_slot(
+                        X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, store_F,
+                        nbr_in, k)
+                    if not inside:
+                        continue  # a skin slot: outside the support, the reference drops it
+                    dot = (ua0 - U[0, b]) * r0
+                    dot = dot + (ua1 - U[1, b]) * r1
+                    if dim == 3:
+                        dot = dot + (ua2 - U[2, b]) * r2c
+                    q = continuity_pair(dot, F)
+                    if use_delta:
+                        mq = (m0 if uniform_mass else mass[b]) * q
+                        if fluid_a and b < n_fluid:
+                            psi = density_diffusion_pair(rho_a, rho[b], two_delta_h_c, rr, F, eps2)
+                            s += mq + volume[b] * psi
+                        else:
+                            s += mq
+                    elif uniform_mass:
+                        s += q
                     else:
-                        s += mq
-                elif uniform_mass:
-                    s += q
-                else:
-                    s += mass[b] * q
-            out[a] = m0 * s if (uniform_mass and not use_delta) else s
-            if store_F:
-                len_in[a] = k - start
+                        s += mass[b] * q
+                out[order[a]] = m0 * s if (uniform_mass and not use_delta) else s
+                if store_F:
+                    len_in[a] = k - start
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid, kc,
                 reach2, l2, ci_l2, R_over_rho, nu_t, F_pairs, nbr_in, len_in, have_F, store_F,
-                dim_tag):
+                dim_tag, n_chunks):
     """Strain rate S_kl = -sum_b V_b (U_ab)_(k (r_ab)_l) F at every fluid particle, then
     nu_t = l^2 sqrt(2 S:S) (eq. (6)), k = C_I l^2 2 S:S (Yoshizawa), R = 2 nu_t S - 2/3 k I
     (eq. (5)), stored as R/rho (components (0,0), (0,1), [(0,2)], (1,1), [(1,2), (2,2)]).
@@ -176,218 +195,229 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
     n = X.shape[1]
     dim = len(dim_tag)  # a compile-time constant (module docstring)
     v0 = volume[0]
-    if store_F and not have_F:  # the in-support lists and F of the wall rows (no strain)
-        for a in prange(n_fluid, n):
-            xa2 = X[2, a] if dim == 3 else 0.0
+    # one parallel region (module docstring: chunks): an equal share of the wall rows, then
+    # of the fluid rows, per chunk
+    for c in prange(n_chunks):
+        if store_F and not have_F:  # the in-support lists and F of the wall rows (no strain)
+            w0, w1 = chunk_range(c, n_chunks, n_fluid, n)
+            for a in range(w0, w1):
+                xa2 = X[2, a] if dim == 3 else 0.0
+                start = row_start[a]
+                k = start
+                for m in range(start, start + row_len[a]):
+                    k = visit_slot(X, X[0, a], X[1, a], xa2, nbr, m, dim, kid, kc, reach2,
+                                   F_pairs, False, True, nbr_in, k)[7]
+                len_in[a] = k - start
+        f0, f1 = chunk_range(c, n_chunks, 0, n_fluid)
+        for a in range(f0, f1):
+            xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
+            s00 = 0.0
+            s01 = 0.0
+            s02 = 0.0
+            s11 = 0.0
+            s12 = 0.0
+            s22 = 0.0
             start = row_start[a]
             k = start
             for m in range(start, start + row_len[a]):
-                k = visit_slot(X, X[0, a], X[1, a], xa2, nbr, m, dim, kid, kc, reach2, F_pairs,
-                               False, True, nbr_in, k)[7]
-            len_in[a] = k - start
-    for a in prange(n_fluid):
-        xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
-        s00 = 0.0
-        s01 = 0.0
-        s02 = 0.0
-        s11 = 0.0
-        s12 = 0.0
-        s22 = 0.0
-        start = row_start[a]
-        k = start
-        for m in range(start, start + row_len[a]):
-            b, r0, r1, r2c, rr, F, inside, k = visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid, kc,
-                                                          reach2, F_pairs, have_F, store_F,
-                                                          nbr_in, k)
-            if not inside:
-                continue  # a skin slot: outside the support, the reference drops it
-            u0 = ua0 - U[0, b]
-            u1 = ua1 - U[1, b]
-            w = 1.0 if uniform_volume else volume[b]
-            if dim == 2:
-                q00 = strain_pair_diagonal(u0, r0, F)
-                q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
-                q11 = strain_pair_diagonal(u1, r1, F)
-                if uniform_volume:
-                    s00 += q00
-                    s01 += q01
-                    s11 += q11
+                b, r0, r1, r2c, rr, F, inside, k = visit_slot(
+                    X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, store_F,
+                    nbr_in, k)
+                if not inside:
+                    continue  # a skin slot: outside the support, the reference drops it
+                u0 = ua0 - U[0, b]
+                u1 = ua1 - U[1, b]
+                w = 1.0 if uniform_volume else volume[b]
+                if dim == 2:
+                    q00 = strain_pair_diagonal(u0, r0, F)
+                    q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
+                    q11 = strain_pair_diagonal(u1, r1, F)
+                    if uniform_volume:
+                        s00 += q00
+                        s01 += q01
+                        s11 += q11
+                    else:
+                        s00 += w * q00
+                        s01 += w * q01
+                        s11 += w * q11
                 else:
-                    s00 += w * q00
-                    s01 += w * q01
-                    s11 += w * q11
+                    u2 = ua2 - U[2, b]
+                    q00 = strain_pair_diagonal(u0, r0, F)
+                    q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
+                    q02 = strain_pair_off_diagonal(u0, r2c, u2, r0, F)
+                    q11 = strain_pair_diagonal(u1, r1, F)
+                    q12 = strain_pair_off_diagonal(u1, r2c, u2, r1, F)
+                    q22 = strain_pair_diagonal(u2, r2c, F)
+                    if uniform_volume:
+                        s00 += q00
+                        s01 += q01
+                        s02 += q02
+                        s11 += q11
+                        s12 += q12
+                        s22 += q22
+                    else:
+                        s00 += w * q00
+                        s01 += w * q01
+                        s02 += w * q02
+                        s11 += w * q11
+                        s12 += w * q12
+                        s22 += w * q22
+            if store_F:
+                len_in[a] = k - start
+            if uniform_volume:
+                s00 = -(v0 * s00)
+                s01 = -(v0 * s01)
+                s02 = -(v0 * s02)
+                s11 = -(v0 * s11)
+                s12 = -(v0 * s12)
+                s22 = -(v0 * s22)
             else:
-                u2 = ua2 - U[2, b]
-                q00 = strain_pair_diagonal(u0, r0, F)
-                q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
-                q02 = strain_pair_off_diagonal(u0, r2c, u2, r0, F)
-                q11 = strain_pair_diagonal(u1, r1, F)
-                q12 = strain_pair_off_diagonal(u1, r2c, u2, r1, F)
-                q22 = strain_pair_diagonal(u2, r2c, F)
-                if uniform_volume:
-                    s00 += q00
-                    s01 += q01
-                    s02 += q02
-                    s11 += q11
-                    s12 += q12
-                    s22 += q22
-                else:
-                    s00 += w * q00
-                    s01 += w * q01
-                    s02 += w * q02
-                    s11 += w * q11
-                    s12 += w * q12
-                    s22 += w * q22
-        if store_F:
-            len_in[a] = k - start
-        if uniform_volume:
-            s00 = -(v0 * s00)
-            s01 = -(v0 * s01)
-            s02 = -(v0 * s02)
-            s11 = -(v0 * s11)
-            s12 = -(v0 * s12)
-            s22 = -(v0 * s22)
-        else:
-            s00 = -s00
-            s01 = -s01
-            s02 = -s02
-            s11 = -s11
-            s12 = -s12
-            s22 = -s22
-        # 2 S:S, components in the order of turbulence.tensor_components
-        S2 = 0.0
-        if dim == 2:
-            S2 += 2.0 * s00 * s00
-            S2 += 4.0 * s01 * s01
-            S2 += 2.0 * s11 * s11
-        else:
-            S2 += 2.0 * s00 * s00
-            S2 += 4.0 * s01 * s01
-            S2 += 4.0 * s02 * s02
-            S2 += 2.0 * s11 * s11
-            S2 += 4.0 * s12 * s12
-            S2 += 2.0 * s22 * s22
-        nut = l2 * sqrt(S2)
-        k = ci_l2 * S2
-        rho_a = rho[a]
-        nu_t[a] = nut
-        if dim == 2:
-            R_over_rho[0, a] = (2.0 * nut * s00 - (2.0 / 3.0) * k) / rho_a
-            R_over_rho[1, a] = (2.0 * nut * s01 - 0.0) / rho_a
-            R_over_rho[2, a] = (2.0 * nut * s11 - (2.0 / 3.0) * k) / rho_a
-        else:
-            R_over_rho[0, a] = (2.0 * nut * s00 - (2.0 / 3.0) * k) / rho_a
-            R_over_rho[1, a] = (2.0 * nut * s01 - 0.0) / rho_a
-            R_over_rho[2, a] = (2.0 * nut * s02 - 0.0) / rho_a
-            R_over_rho[3, a] = (2.0 * nut * s11 - (2.0 / 3.0) * k) / rho_a
-            R_over_rho[4, a] = (2.0 * nut * s12 - 0.0) / rho_a
-            R_over_rho[5, a] = (2.0 * nut * s22 - (2.0 / 3.0) * k) / rho_a
+                s00 = -s00
+                s01 = -s01
+                s02 = -s02
+                s11 = -s11
+                s12 = -s12
+                s22 = -s22
+            # 2 S:S, components in the order of turbulence.tensor_components
+            S2 = 0.0
+            if dim == 2:
+                S2 += 2.0 * s00 * s00
+                S2 += 4.0 * s01 * s01
+                S2 += 2.0 * s11 * s11
+            else:
+                S2 += 2.0 * s00 * s00
+                S2 += 4.0 * s01 * s01
+                S2 += 4.0 * s02 * s02
+                S2 += 2.0 * s11 * s11
+                S2 += 4.0 * s12 * s12
+                S2 += 2.0 * s22 * s22
+            nut = l2 * sqrt(S2)
+            k = ci_l2 * S2
+            rho_a = rho[a]
+            nu_t[a] = nut
+            if dim == 2:
+                R_over_rho[0, a] = (2.0 * nut * s00 - (2.0 / 3.0) * k) / rho_a
+                R_over_rho[1, a] = (2.0 * nut * s01 - 0.0) / rho_a
+                R_over_rho[2, a] = (2.0 * nut * s11 - (2.0 / 3.0) * k) / rho_a
+            else:
+                R_over_rho[0, a] = (2.0 * nut * s00 - (2.0 / 3.0) * k) / rho_a
+                R_over_rho[1, a] = (2.0 * nut * s01 - 0.0) / rho_a
+                R_over_rho[2, a] = (2.0 * nut * s02 - 0.0) / rho_a
+                R_over_rho[3, a] = (2.0 * nut * s11 - (2.0 / 3.0) * k) / rho_a
+                R_over_rho[4, a] = (2.0 * nut * s12 - 0.0) / rho_a
+                R_over_rho[5, a] = (2.0 * nut * s22 - (2.0 / 3.0) * k) / rho_a
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, n_fluid,
                kid, kc, reach2, eight_mu, eps2, use_av, alpha_c_h, use_turb, R_over_rho, gravity,
-               A, F_pairs, nbr_in, len_in, have_F, store_F, dim_tag):
+               order, A, F_pairs, nbr_in, len_in, have_F, store_F, dim_tag, n_chunks):
     """dU_a/dt = sum_b m_b [eq. (11) + eq. (12) + eq. (13) (+ artificial viscosity)] - g,
     eq. (14), for every particle (walls too: their sum is the force the fluid exerts on
-    them, which gives the force on an obstacle)."""
+    them, which gives the force on an obstacle), written to ``A`` in the original order
+    (``A[:, order[a]]``)."""
     n = X.shape[1]
     dim = len(dim_tag)  # a compile-time constant (module docstring)
     m0 = mass[0]
-    # the fluid rows, then the wall rows (few of which have neighbours): a prange splits
-    # its range evenly between the threads, and one range over both would give the
-    # thread holding the walls far less work
-    for part in range(2):
-        lo = 0 if part == 0 else n_fluid
-        hi = n_fluid if part == 0 else n
-        for a in prange(lo, hi):
-            xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
-            rho_a = rho[a]
-            pa = p_over_rho2[a]
-            acc0 = 0.0
-            acc1 = 0.0
-            acc2 = 0.0
-            start = row_start[a]
-            k = start
-            for m in range(start, start + row_len[a]):
-                b, r0, r1, r2c, rr, F, inside, k = visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid,
-                                                              kc, reach2, F_pairs, have_F,
-                                                              store_F, nbr_in, k)
-                if not inside:
-                    continue  # a skin slot: outside the support, the reference drops it
-                u0 = ua0 - U[0, b]
-                u1 = ua1 - U[1, b]
-                u2 = ua2 - U[2, b] if dim == 3 else 0.0
-                rho_b = rho[b]
-                radial = pressure_pair(pa, p_over_rho2[b], F)
-                if use_av:
-                    dot = u0 * r0
-                    dot = dot + u1 * r1
-                    if dim == 3:
-                        dot = dot + u2 * r2c
-                    radial = radial + artificial_viscosity_pair(dot, rho_a, rho_b, alpha_c_h, rr,
-                                                                F, eps2)
-                visc = laminar_viscosity_pair(rho_a, rho_b, eight_mu, rr, F, eps2)
-                q0 = radial * r0 + visc * u0
-                q1 = radial * r1 + visc * u1
-                q2 = radial * r2c + visc * u2 if dim == 3 else 0.0
-                if use_turb:
-                    if dim == 2:
-                        R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
-                        R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
-                        R11 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
-                        t0 = R00 * r0
-                        t0 = t0 + R01 * r1
-                        t1 = R01 * r0
-                        t1 = t1 + R11 * r1
-                        q0 = q0 + t0
-                        q1 = q1 + t1
+    # one parallel region (module docstring: chunks); each chunk takes an equal share of the
+    # fluid rows, then of the wall rows (few of which have neighbours)
+    for c in prange(n_chunks):
+        for part in range(2):
+            lo = 0 if part == 0 else n_fluid
+            hi = n_fluid if part == 0 else n
+            a0, a1 = chunk_range(c, n_chunks, lo, hi)
+            for a in range(a0, a1):
+                xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
+                rho_a = rho[a]
+                pa = p_over_rho2[a]
+                acc0 = 0.0
+                acc1 = 0.0
+                acc2 = 0.0
+                start = row_start[a]
+                k = start
+                for m in range(start, start + row_len[a]):
+                    b, r0, r1, r2c, rr, F, inside, k = visit_slot(
+                        X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, store_F,
+                        nbr_in, k)
+                    if not inside:
+                        continue  # a skin slot: outside the support, the reference drops it
+                    u0 = ua0 - U[0, b]
+                    u1 = ua1 - U[1, b]
+                    u2 = ua2 - U[2, b] if dim == 3 else 0.0
+                    rho_b = rho[b]
+                    radial = pressure_pair(pa, p_over_rho2[b], F)
+                    if use_av:
+                        dot = u0 * r0
+                        dot = dot + u1 * r1
+                        if dim == 3:
+                            dot = dot + u2 * r2c
+                        radial = radial + artificial_viscosity_pair(dot, rho_a, rho_b,
+                                                                    alpha_c_h, rr, F, eps2)
+                    visc = laminar_viscosity_pair(rho_a, rho_b, eight_mu, rr, F, eps2)
+                    q0 = radial * r0 + visc * u0
+                    q1 = radial * r1 + visc * u1
+                    q2 = radial * r2c + visc * u2 if dim == 3 else 0.0
+                    if use_turb:
+                        if dim == 2:
+                            R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
+                            R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
+                            R11 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
+                            t0 = R00 * r0
+                            t0 = t0 + R01 * r1
+                            t1 = R01 * r0
+                            t1 = t1 + R11 * r1
+                            q0 = q0 + t0
+                            q1 = q1 + t1
+                        else:
+                            R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
+                            R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
+                            R02 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
+                            R11 = reynolds_stress_pair(R_over_rho[3, a], R_over_rho[3, b], F)
+                            R12 = reynolds_stress_pair(R_over_rho[4, a], R_over_rho[4, b], F)
+                            R22 = reynolds_stress_pair(R_over_rho[5, a], R_over_rho[5, b], F)
+                            # the accumulation order of turbulence.reynolds_stress_pair
+                            t0 = R00 * r0
+                            t0 = t0 + R01 * r1
+                            t1 = R01 * r0
+                            t0 = t0 + R02 * r2c
+                            t2 = R02 * r0
+                            t1 = t1 + R11 * r1
+                            t1 = t1 + R12 * r2c
+                            t2 = t2 + R12 * r1
+                            t2 = t2 + R22 * r2c
+                            q0 = q0 + t0
+                            q1 = q1 + t1
+                            q2 = q2 + t2
+                    if uniform_mass:
+                        acc0 += q0
+                        acc1 += q1
+                        acc2 += q2
                     else:
-                        R00 = reynolds_stress_pair(R_over_rho[0, a], R_over_rho[0, b], F)
-                        R01 = reynolds_stress_pair(R_over_rho[1, a], R_over_rho[1, b], F)
-                        R02 = reynolds_stress_pair(R_over_rho[2, a], R_over_rho[2, b], F)
-                        R11 = reynolds_stress_pair(R_over_rho[3, a], R_over_rho[3, b], F)
-                        R12 = reynolds_stress_pair(R_over_rho[4, a], R_over_rho[4, b], F)
-                        R22 = reynolds_stress_pair(R_over_rho[5, a], R_over_rho[5, b], F)
-                        # the accumulation order of turbulence.reynolds_stress_pair
-                        t0 = R00 * r0
-                        t0 = t0 + R01 * r1
-                        t1 = R01 * r0
-                        t0 = t0 + R02 * r2c
-                        t2 = R02 * r0
-                        t1 = t1 + R11 * r1
-                        t1 = t1 + R12 * r2c
-                        t2 = t2 + R12 * r1
-                        t2 = t2 + R22 * r2c
-                        q0 = q0 + t0
-                        q1 = q1 + t1
-                        q2 = q2 + t2
+                        mb = mass[b]
+                        acc0 += mb * q0
+                        acc1 += mb * q1
+                        acc2 += mb * q2
+                if store_F:
+                    len_in[a] = k - start
                 if uniform_mass:
-                    acc0 += q0
-                    acc1 += q1
-                    acc2 += q2
+                    acc0 = m0 * acc0
+                    acc1 = m0 * acc1
+                    acc2 = m0 * acc2
+                o = order[a]
+                A[0, o] = acc0
+                if dim == 2:
+                    A[1, o] = acc1 - gravity
                 else:
-                    mb = mass[b]
-                    acc0 += mb * q0
-                    acc1 += mb * q1
-                    acc2 += mb * q2
-            if store_F:
-                len_in[a] = k - start
-            if uniform_mass:
-                acc0 = m0 * acc0
-                acc1 = m0 * acc1
-                acc2 = m0 * acc2
-            A[0, a] = acc0
-            if dim == 2:
-                A[1, a] = acc1 - gravity
-            else:
-                A[1, a] = acc1
-                A[2, a] = acc2 - gravity
+                    A[1, o] = acc1
+                    A[2, o] = acc2 - gravity
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def gather_state(position, velocity, density, order, X, U, rho):
-    """Internal-order copies of the state: X[:, k] = position[:, order[k]], etc."""
+def gather_state(position, velocity, density, p_over_rho2, volume, order, X, U, rho, pr2, vol,
+                 with_volume):
+    """Internal-order copies of a force pass's inputs, in one parallel region:
+    X[:, k] = position[:, order[k]], likewise velocity, density, P/rho^2 and (``with_volume``)
+    the volume m/rho."""
     dim, n = position.shape
     for k in prange(n):
         o = order[k]
@@ -395,6 +425,9 @@ def gather_state(position, velocity, density, order, X, U, rho):
             X[d, k] = position[d, o]
             U[d, k] = velocity[d, o]
         rho[k] = density[o]
+        pr2[k] = p_over_rho2[o]
+        if with_volume:
+            vol[k] = volume[o]
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -410,19 +443,3 @@ def gather_vector(src, order, out):
 def gather_scalar(src, order, out):
     for k in prange(src.shape[0]):
         out[k] = src[order[k]]
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def scatter_vector(src, order, out):
-    """out[:, order[k]] = src[:, k] (back to the original order)."""
-    dim, n = src.shape
-    for k in prange(n):
-        o = order[k]
-        for d in range(dim):
-            out[d, o] = src[d, k]
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def scatter_scalar(src, order, out):
-    for k in prange(src.shape[0]):
-        out[order[k]] = src[k]
