@@ -18,8 +18,9 @@ import os
 # slower than one (measured on the 2-core reference VM under load). Set before numba
 # starts its threading layer; an explicit setting in the environment wins.
 #
-# The price on an otherwise idle machine: each of the ~15 parallel regions of a step wakes
-# its sleeping worker. On the 2-core VM, dry-bed-1 at 1 mm on 2 threads took 10.9 ms per
+# The price on an otherwise idle machine: each parallel region of a step wakes its sleeping
+# worker (5 regions a step: .rates, "Chunks"). With the 12 regions a step had before the
+# passes were merged, on the 2-core VM, dry-bed-1 at 1 mm on 2 threads took 10.9 ms per
 # step with this default and 8.75 ms with GOMP_SPINCOUNT=10000000 (libgomp spins ~0.1 s
 # before it sleeps; medians of 13 interleaved pairs, the machine otherwise idle), but
 # 18-22 ms against 53-61 ms when three other single-thread runs shared the two cores. So
