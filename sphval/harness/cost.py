@@ -23,10 +23,12 @@ from ..solver.simulation import kernel_for
 # 2D: the `resolution` sweep (dry-bed-1 to 0.25 s, 2 jobs x 1 thread, sphval after the
 # in-support row compaction): a/10 1.24e6, a/20 1.37e6, a/25 1.48e6, a/40 1.33e6, a/50 1.48e6,
 # a/80 1.06e6 and a/100 (1 mm) 0.99e6 - the last two while a third process shared the two
-# cores (a sweep's jobs share caches and memory bandwidth too, so these are what a sweep gets).
+# cores (a sweep's jobs share caches and memory bandwidth too, so these are what a sweep gets);
+# a/200 (89.6 k particles, 61 023 steps) 1.29e6, with two other runs on the two cores.
 # Per CPU-second because the VM was shared: wall-clock rates were lower and say more about
 # the load than the code.
-NUMBA_RATES_2D = ((1.8e3, 1.37e6), (7.4e3, 1.48e6), (1.67e4, 1.06e6), (2.5e4, 0.99e6))
+NUMBA_RATES_2D = ((1.8e3, 1.37e6), (7.4e3, 1.48e6), (1.67e4, 1.06e6), (2.5e4, 0.99e6),
+                  (9.0e4, 1.29e6))
 # 3D: column-3d 0.04 m to 0.4 s 0.98e6 (an earlier session); 0.02 m 0.71e6 and 0.01 m
 # 0.47e6 (`sphval bench`, quiet machine, 40 and 10 steps); the whole yeh-petroff-3d run at
 # 0.01 m to 1 s (180 k particles, 12 650 steps, 2 threads) ran at 0.36e6 per CPU-second.
