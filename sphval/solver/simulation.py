@@ -299,7 +299,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                                        "jit_s": backend.jit_s,
                                        # threading layer and idle-wait settings (speed only)
                                        **({"threading": backend.threading}
-                                          if getattr(backend, "threading", None) else {}),
+                                          if backend.threading else {}),
                                        # wall seconds of the time loop per phase (profile)
                                        "phase_s": {k: round(v, 6) for k, v in
                                                    backend.clock.seconds.items()},

@@ -97,9 +97,8 @@ def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-def _force_alignment() -> str:
-    return (f"force onset (first time the smoothed force reaches {ONSET_FRACTION:g} of its "
-            "peak) at t = 0")
+FORCE_ALIGNMENT = (f"force onset (first time the smoothed force reaches {ONSET_FRACTION:g} "
+                   "of its peak) at t = 0")
 
 
 def simulated_force_metrics(t_sim, f_sim) -> dict:
@@ -108,7 +107,7 @@ def simulated_force_metrics(t_sim, f_sim) -> dict:
     release), smoothed peak and its time after onset, and the mean over the same
     quasi-steady window after onset. The keys are those of :func:`force_metrics`."""
     onset_sim = force_onset_time(t_sim, f_sim)
-    out = {"alignment": _force_alignment() + " (simulation only)", "smoothing_s": SMOOTHING_S,
+    out = {"alignment": FORCE_ALIGNMENT + " (simulation only)", "smoothing_s": SMOOTHING_S,
            "onset_sim_s": _num(onset_sim), "reason": None}
     if not math.isfinite(onset_sim):
         out["reason"] = "the simulated force never becomes positive (no impact yet)"
@@ -130,30 +129,24 @@ def simulated_force_metrics(t_sim, f_sim) -> dict:
 
 def force_metrics(t_sim, f_sim, t_exp, f_exp) -> dict:
     """Peak force, its time and the quasi-steady level, simulation against experiment, each
-    on its own time axis shifted so that its force onset is at t = 0."""
+    on its own time axis shifted so that its force onset is at t = 0: the simulation's half
+    is :func:`simulated_force_metrics`, the experiment's is computed here the same way."""
     sim = simulated_force_metrics(t_sim, f_sim)
     onset_exp = force_onset_time(t_exp, f_exp)
-    out = {"alignment": _force_alignment(), "smoothing_s": SMOOTHING_S,
-           "onset_sim_s": sim["onset_sim_s"], "onset_exp_s": _num(onset_exp), "reason": None}
+    base = {"alignment": FORCE_ALIGNMENT, "smoothing_s": SMOOTHING_S,
+            "onset_sim_s": sim["onset_sim_s"], "onset_exp_s": _num(onset_exp)}
     if sim["onset_sim_s"] is None or not math.isfinite(onset_exp):
-        out["reason"] = "the simulated force never becomes positive (no impact yet)"
-        return out
+        return {**base, "reason": "the simulated force never becomes positive (no impact yet)"}
     pe, tpe = _peak(t_exp, f_exp)
     w0, w1 = QUASI_STEADY_WINDOW_S
     te_s, fe_s = moving_average(t_exp, f_exp)
     qe = _mean_between(te_s, fe_s, onset_exp + w0, onset_exp + w1)
     ps, qs = sim["peak_sim_N"], sim["quasi_steady_sim_N"]
-    out.update({
-        "peak_sim_N": ps, "peak_exp_N": _num(pe),
-        "peak_ratio": _num(ps / pe) if pe else None,
-        "peak_time_after_onset_sim_s": sim["peak_time_after_onset_sim_s"],
-        "peak_time_after_onset_exp_s": _num(tpe - onset_exp),
-        "quasi_steady_window_after_onset_s": [w0, w1],
-        "quasi_steady_sim_N": qs, "quasi_steady_exp_N": _num(qe),
-        "quasi_steady_ratio": _num(qs / qe) if (qe and qs is not None) else None,
-        "reason": sim["reason"],
-    })
-    return out
+    return {**sim, **base,  # the simulation's peak, its time, window, plateau and reason
+            "peak_exp_N": _num(pe), "peak_ratio": _num(ps / pe) if pe else None,
+            "peak_time_after_onset_exp_s": _num(tpe - onset_exp),
+            "quasi_steady_exp_N": _num(qe),
+            "quasi_steady_ratio": _num(qs / qe) if (qe and qs is not None) else None}
 
 
 def velocity_metrics(t_sim, u_sim, t_exp, u_exp) -> dict:
