@@ -128,9 +128,11 @@ def visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, 
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def chunk_range(c, n_chunks, lo, hi):
-    """Rows [a0, a1) of chunk c when rows lo..hi-1 are split into n_chunks equal parts."""
-    size = hi - lo
+def chunk_range(c, n_chunks, walls, n_fluid, n):
+    """Rows [a0, a1) of chunk c: its equal share of the fluid rows 0..n_fluid-1, or with
+    ``walls`` of the wall rows n_fluid..n-1."""
+    lo = n_fluid if walls else 0
+    size = (n if walls else n_fluid) - lo
     return lo + (size * c) // n_chunks, lo + (size * (c + 1)) // n_chunks
 
 
@@ -146,10 +148,8 @@ def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass,
     # one parallel region (module docstring: chunks); each chunk takes an equal share of the
     # fluid rows, then of the wall rows (few of which have neighbours)
     for c in prange(n_chunks):
-        for part in range(2):
-            lo = 0 if part == 0 else n_fluid
-            hi = n_fluid if part == 0 else n
-            a0, a1 = chunk_range(c, n_chunks, lo, hi)
+        for walls in (False, True):
+            a0, a1 = chunk_range(c, n_chunks, walls, n_fluid, n)
             for a in range(a0, a1):
                 xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
                 rho_a = rho[a]
@@ -199,7 +199,7 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
     # of the fluid rows, per chunk
     for c in prange(n_chunks):
         if store_F and not have_F:  # the in-support lists and F of the wall rows (no strain)
-            w0, w1 = chunk_range(c, n_chunks, n_fluid, n)
+            w0, w1 = chunk_range(c, n_chunks, True, n_fluid, n)
             for a in range(w0, w1):
                 xa2 = X[2, a] if dim == 3 else 0.0
                 start = row_start[a]
@@ -208,7 +208,7 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
                     k = visit_slot(X, X[0, a], X[1, a], xa2, nbr, m, dim, kid, kc, reach2,
                                    F_pairs, False, True, nbr_in, k)[7]
                 len_in[a] = k - start
-        f0, f1 = chunk_range(c, n_chunks, 0, n_fluid)
+        f0, f1 = chunk_range(c, n_chunks, False, n_fluid, n)
         for a in range(f0, f1):
             xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
             s00 = 0.0
@@ -322,10 +322,8 @@ def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_ma
     # one parallel region (module docstring: chunks); each chunk takes an equal share of the
     # fluid rows, then of the wall rows (few of which have neighbours)
     for c in prange(n_chunks):
-        for part in range(2):
-            lo = 0 if part == 0 else n_fluid
-            hi = n_fluid if part == 0 else n
-            a0, a1 = chunk_range(c, n_chunks, lo, hi)
+        for walls in (False, True):
+            a0, a1 = chunk_range(c, n_chunks, walls, n_fluid, n)
             for a in range(a0, a1):
                 xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
                 rho_a = rho[a]
