@@ -28,6 +28,10 @@ viscous_cfl h^2 / (mu/rho0 + max nu_t); the limit that set each step is counted.
 Sanity: every step and every diagnostic row pass the physical sanity gate of
 :mod:`sphval.solver.sanity` (energy budget, mass, largest speed, a fixed dt against the
 limits); a run that breaks it ends as failed with the gate's reason.
+
+Checkpoints (``checkpoints``, :mod:`sphval.solver.checkpoint`): at intervals of wall time the
+whole loop state is written at the end of a step, and a run given a checkpoint's state
+continues from it to the same final state, bit for bit.
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ import numpy as np
 
 from .backends import make_backend
 from .cases import CASES
+from .checkpoint import CheckpointError, Checkpoints, LoopState
 from .config import SimConfig
 from .diagnostics import sample
 from .execution import Execution
@@ -157,12 +162,14 @@ class Progress:
 
 
 def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
-             max_steps: int | None = None, execution: Execution | None = None) -> SimulationResult:
+             max_steps: int | None = None, execution: Execution | None = None,
+             checkpoints: Checkpoints | None = None) -> SimulationResult:
     """Run ``cfg`` to ``t_end`` (or ``max_steps``); never raises on a blow-up.
 
     ``on_snapshot(index, state, pressure, kind)`` is called at each of ``snapshot_times``.
     ``execution`` picks the backend and threads (default: :meth:`Execution.from_env`); it
-    changes the order of floating-point sums, not the equations.
+    changes the order of floating-point sums, not the equations. ``checkpoints``: where and
+    how often the loop state is saved, and the state to resume from (its ``resume``).
     """
     kernel = kernel_for(cfg)
     geom = tank_geometry(cfg)
@@ -183,13 +190,22 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         _, _, a0 = gate_lift(cfg, 0.0)
         walls.wall_acceleration[-1][gate - nf] = a0
     execution = execution or Execution.from_env()
+    resume = checkpoints.resume if checkpoints is not None else None
+    if resume is not None:  # the loop state of a checkpoint (sphval.solver.checkpoint)
+        walls, gate, n_fixed, mass, kind = (resume.walls, resume.gate, resume.n_fixed,
+                                            resume.mass, resume.kind)
+        gate_removed_at = resume.gate_removed_at
     backend = make_backend(cfg, kernel, mass, nf, execution, walls=walls, n_fixed=n_fixed)
-    pairs = backend.build_pairs(state.position)
-    rates = backend.compute_rates(pairs, state.position, state.velocity, state.density)
-    state.density[nf:] = rates.density[nf:]
-    probes = ProbeSampler(cfg, geom, kernel, mass)
-    # the physical sanity gate (sphval.solver.sanity): energy, mass, speed, fixed dt
-    sanity = SanityMonitor(cfg, CASES[cfg.case].sanity, state, rates, mass, kind, nf)
+    if resume is None:
+        pairs = backend.build_pairs(state.position)
+        rates = backend.compute_rates(pairs, state.position, state.velocity, state.density)
+        state.density[nf:] = rates.density[nf:]
+        probes = ProbeSampler(cfg, geom, kernel, mass)
+        # the physical sanity gate (sphval.solver.sanity): energy, mass, speed, fixed dt
+        sanity = SanityMonitor(cfg, CASES[cfg.case].sanity, state, rates, mass, kind, nf)
+    else:
+        state, pairs, rates = _resume_pass(resume, backend)
+        probes, sanity = resume.probes, resume.sanity
 
     rows = []
     reflections = 0
@@ -203,6 +219,12 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
     t0 = time.perf_counter()
     c0 = time.process_time()
     eps_t = 1e-9 * cfg.t_end
+    if resume is not None:  # the bookkeeping goes on; the clocks count every segment
+        rows, reflections, counts = resume.rows, resume.reflections, resume.counts
+        dt, dt_limit, snap_next, next_sample = (resume.dt, resume.dt_limit, resume.snap_next,
+                                                resume.next_sample)
+        t0, c0 = t0 - resume.wall_s, c0 - resume.cpu_s
+        backend.clock.seconds.update(resume.phase_s)
 
     def record():
         rows.append(sample(cfg, kernel, geom, pairs, state, rates, mass, kind, nf, reflections, dt,
@@ -216,9 +238,10 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                 on_snapshot(snap_next, state, rates.pressure, kind)
             snap_next += 1
 
-    record()
-    next_sample += cfg.sample_interval
-    snapshots()
+    if resume is None:
+        record()
+        next_sample += cfg.sample_interval
+        snapshots()
     while state.t < cfg.t_end - eps_t:
         if max_steps is not None and state.step >= max_steps:
             break
@@ -265,6 +288,9 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                 pairs = backend.build_pairs(pos, pairs)
         if backend.needs_rebuild(pairs, pos):
             pairs = backend.build_pairs(pos, pairs)
+        keep = (checkpoints is not None and dt_limit != "output"
+                and checkpoints.due(state.step + 1))
+        pass_in = (vel.copy(), rho.copy()) if keep else None  # a checkpoint redoes this pass
         rates = backend.compute_rates(pairs, pos, vel, rho)
         rho[nf:] = rates.density[nf:]
         for d in range(cfg.dim):  # second kick
@@ -284,6 +310,14 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         snapshots()
         if progress is not None:
             progress.update(state.t, state.step)
+        if pass_in is not None and checkpoints is not None:
+            checkpoints.save(LoopState(
+                state, mass, kind, walls, gate, n_fixed, gate_removed_at,
+                pairs.position_at_build, pairs.n_builds, *pass_in,
+                np.asarray(rates.acceleration), rates.pressure, rates.density,
+                rates.nu_t_max, probes, sanity, rows, reflections, counts, dt, dt_limit,
+                snap_next, next_sample, time.perf_counter() - t0, time.process_time() - c0,
+                dict(backend.clock.seconds), backend.name))
     if status == "completed" and rows[-1]["step"] != state.step:
         record()
     if status == "completed" and sanity.failure:  # a row's check failed (sanity gate)
@@ -307,8 +341,37 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                                                    backend.clock.seconds.items()},
                                        **({"backend": backend.name,
                                            "fallback": backend.fallback}
-                                          if getattr(backend, "fallback", None) else {})},
+                                          if getattr(backend, "fallback", None) else {}),
+                                       **({"checkpoints": checkpoints.record()}
+                                          if checkpoints is not None else {})},
                             cpu_time_s=cpu, probes=probes, sanity=sanity.record())
+
+
+def _resume_pass(resume: LoopState, backend):
+    """(state, pairs, rates) to continue ``resume``: the neighbour list rebuilt where it
+    was built, and the last force pass evaluated again on its inputs, into the arrays that
+    then take the end-of-step velocity and density (what the rates share with their inputs
+    is shared as in the uninterrupted run). Its outputs must equal the checkpoint's."""
+    if backend.name != resume.backend:
+        raise CheckpointError(f"the checkpoint was written by the {resume.backend} backend, "
+                              f"this run uses {backend.name}")
+    end = resume.state
+    if resume.gate.size == 0 and resume.gate_removed_at is not None:
+        backend.remove_gate(resume.mass, resume.walls)
+    pairs = backend.build_pairs(resume.position_at_build)
+    pairs.n_builds = resume.n_builds
+    vel, rho = resume.pass_velocity, resume.pass_density
+    rates = backend.compute_rates(pairs, end.position, vel, rho)
+    vel[...] = end.velocity
+    rho[...] = end.density
+    same = (np.array_equal(np.asarray(rates.acceleration), resume.acceleration, equal_nan=True)
+            and np.array_equal(rates.pressure, resume.pressure, equal_nan=True)
+            and np.array_equal(rates.density, resume.rate_density, equal_nan=True)
+            and rates.nu_t_max == resume.nu_t_max)
+    if not same:
+        raise CheckpointError("the checkpoint's last force pass does not come out the same "
+                              "when evaluated again; it cannot be resumed bit for bit")
+    return State(end.position, vel, rho, end.t, end.step), pairs, rates
 
 
 def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:
