@@ -45,6 +45,7 @@ from . import wait_settings
 from . import walls as W
 from .cells import NeighbourList, build_neighbours, needs_rebuild
 from .kernels import kernel_constants
+from .schedule import new_counter
 
 
 @dataclass
@@ -104,6 +105,7 @@ class NumbaBackend:
             warm_up_checked(self.dim)
         self.jit_s = time.perf_counter() - t0
         self.clock = PhaseClock()
+        self._counter = new_counter()  # the passes' shared chunk counter (.schedule)
 
     def _set_mass(self, mass) -> None:
         self.mass = np.ascontiguousarray(mass, dtype=float)
@@ -139,6 +141,12 @@ class NumbaBackend:
             R.gather_scalar(self.mass, pairs.order, out)
             self._mass_internal, self._mass_order = out, pairs.order
         return self._mass_internal
+
+    def _schedule(self, pairs: NeighbourList) -> tuple[np.ndarray, np.ndarray, int]:
+        """(chunk bounds, chunk counter, workers) of a pass over ``pairs``
+        (:mod:`.schedule`)."""
+        threads = numba.get_num_threads()
+        return pairs.chunks(threads), self._counter, threads
 
     # ------------------------------------------------------------------ right-hand sides
     def _needs_wall_sums(self) -> bool:
@@ -205,7 +213,7 @@ class NumbaBackend:
             R.strain_pass(pairs.row_start, full_len, full_nbr, X, U, rho, vol, uniform_volume,
                           nf, self.kid, self.kc, self.reach2, cfg.cs, cfg.h, cfg.ci, self.k_width,
                           Rr, nu_t,
-                          F, nbr_in, len_in, False, True, self.dim_tag, numba.get_num_threads())
+                          F, nbr_in, len_in, False, True, self.dim_tag, *self._schedule(pairs))
             nu_t_max = float(nu_t[:nf].max(initial=0.0))
             t = self.clock.add("strain", t)
         else:
@@ -216,7 +224,7 @@ class NumbaBackend:
                      self.kid, self.kc, self.reach2, cfg.viscosity, cfg.h, self.av_code,
                      cfg.av_alpha, cfg.sound_speed, self.use_turb, Rr,
                      cfg.gravity, order, acc, F, nbr_in, len_in, self.use_turb,
-                     not self.use_turb, self.dim_tag, numba.get_num_threads())
+                     not self.use_turb, self.dim_tag, *self._schedule(pairs))
         self.clock.add("force", t)
         return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho,
                          pairs.F_generation, velocity)
@@ -239,16 +247,16 @@ class NumbaBackend:
                        mass / rates.rho, self.uniform_mass, self.nf, self.kid, self.kc,
                        self.reach2, self.dd_code, self.dd_args, pairs.order, out, F, nbr_in,
                        len_in,
-                       fresh, False, self.dim_tag, numba.get_num_threads())
+                       fresh, False, self.dim_tag, *self._schedule(pairs))
         self.clock.add("density", t)
         return out
 
 
 def _compiled_functions():
     """Every Numba dispatcher of the compiled backend's modules."""
-    from . import cells, diagnostics, kernels, terms
+    from . import cells, diagnostics, kernels, schedule, terms
 
-    for module in (R, W, cells, diagnostics, kernels, terms):
+    for module in (R, W, cells, diagnostics, kernels, schedule, terms):
         for value in vars(module).values():
             if isinstance(value, numba.core.dispatcher.Dispatcher):
                 yield value

@@ -23,7 +23,7 @@ round; ``tests/solver/test_fast_backend.py`` checks it on random and lattice sta
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
@@ -31,6 +31,7 @@ from numba import njit, prange
 from .diagnostics import fluid_sums
 from .kernels import kernel_constants
 from .rates import gather_vector
+from .schedule import CHUNKS_PER_THREAD, chunk_bounds
 
 # at most this many cells per particle (plus a constant): a particle thrown far out of the
 # tank grows the bounding box, and the cells then grow instead of their number
@@ -174,12 +175,22 @@ class NeighbourList:
     _row_len: np.ndarray | None = None  # slots per row of nbr
     _nbr_in: np.ndarray | None = None  # per row, the neighbours inside the kernel support
     _len_in: np.ndarray | None = None  # ... and how many, at the current geometry
+    _chunks: dict = field(default_factory=dict)  # threads -> chunk bounds (schedule)
 
     def full_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """(slots per row, neighbours): every neighbour within the search radius."""
         if self._row_len is None:
             self._row_len = np.diff(self.row_start)
         return self._row_len, self.nbr
+
+    def chunks(self, threads: int) -> np.ndarray:
+        """The passes' chunk boundaries for ``threads`` threads: CHUNKS_PER_THREAD chunks
+        per thread, balanced on the full rows' slots (:mod:`.schedule`)."""
+        bounds = self._chunks.get(threads)
+        if bounds is None:
+            bounds = chunk_bounds(self.full_rows()[0], CHUNKS_PER_THREAD * threads)
+            self._chunks[threads] = bounds
+        return bounds
 
     def support_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(F, neighbours, count per row) of the in-support rows: the first pass on a

@@ -6,15 +6,15 @@ elementwise functions, compiled) over its own CSR row in a fixed order, so there
 atomics, no races, and the result does not depend on the number of threads (tested bit
 for bit). A pass writes only particle a's entries.
 
-*Chunks.* Each pass is one parallel region: a ``prange`` over ``n_chunks`` chunks (the
-caller passes the thread count; reading it inside would stop Numba caching the code),
-chunk c taking an equal share of the fluid rows and then of the wall rows
-(:func:`chunk_range`; one range over both would give the thread holding the walls, few of
-which have neighbours, far less work). The passes write their results straight to the
-original particle order (``out[order[a]]``), and one gather copies every input of a force
-pass to the internal order, so a step has 5 parallel regions rather than 12: each region
-wakes the idle threads, which sleep between regions (``OMP_WAIT_POLICY=passive``,
-:mod:`sphval.solver.fast`). Which thread runs a chunk does not change any number.
+*Chunks.* Each pass is one parallel region: a ``prange`` over ``n_workers`` workers (the
+caller passes the thread count; reading it inside would stop Numba caching the code), each
+taking chunks of rows one at a time from a shared counter until none is left
+(:mod:`.schedule`: ``bounds`` are the chunks' row boundaries, balanced on neighbour slots,
+several per thread). The passes write their results straight to the original particle order
+(``out[order[a]]``), and one gather copies every input of a force pass to the internal order,
+so a step has few parallel regions: each region wakes the idle threads, which spin a bounded
+while and then sleep between regions (:mod:`sphval.solver.fast`). Which worker runs a chunk
+does not change any number.
 
 * :func:`density_pass` - eq. (10) plus the optional delta-SPH term, on the geometry of the
   last force pass and the velocity the integrator passes in
@@ -57,6 +57,7 @@ from math import sqrt
 from numba import njit, prange
 
 from .kernels import kernel_f
+from .schedule import next_chunk
 from .terms import (
     artificial_viscosity_pair,
     continuity_pair,
@@ -133,34 +134,26 @@ def visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, 
     return b, r0, r1, r2c, rr, F, inside, k
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def chunk_range(c, n_chunks, walls, n_fluid, n):
-    """Rows [a0, a1) of chunk c: its equal share of the fluid rows 0..n_fluid-1, or with
-    ``walls`` of the wall rows n_fluid..n-1."""
-    lo = n_fluid if walls else 0
-    size = (n if walls else n_fluid) - lo
-    return lo + (size * c) // n_chunks, lo + (size * (c + 1)) // n_chunks
-
-
 @njit(cache=True, error_model="numpy", parallel=True)
 def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass, n_fluid, kid,
                  kc, reach2, dd_code, dd_args, order, out, F_pairs, nbr_in, len_in, have_F,
-                 store_F, dim_tag, n_chunks):
+                 store_F, dim_tag, bounds, counter, n_workers):
     """d rho_a/dt = sum_b m_b U_ab . grad_a W_ab (eq. (10)) [+ sum_b V_b psi_ab, fluid-fluid],
     written to ``out`` in the original order (``out[order[a]]``). ``dd_code`` is the density
     diffusion entry's compiled code (0: none) and ``dd_args`` = (delta, c, h, rho0, g) its
     parameters (:func:`sphval.solver.fast.terms.density_diffusion_term`)."""
-    n = X.shape[1]
     dim = len(dim_tag)  # a compile-time constant (module docstring)
     m0 = mass[0]
     use_delta = dd_code != 0
     delta, sound, h, rho0, g = dd_args
-    # one parallel region (module docstring: chunks); each chunk takes an equal share of the
-    # fluid rows, then of the wall rows (few of which have neighbours)
-    for c in prange(n_chunks):
-        for walls in (False, True):
-            a0, a1 = chunk_range(c, n_chunks, walls, n_fluid, n)
-            for a in range(a0, a1):
+    # one parallel region; its workers take chunks of rows from ``counter`` (module
+    # docstring: chunks)
+    counter[0] = 0
+    n_chunks = bounds.shape[0] - 1
+    for _ in prange(n_workers):
+        c = next_chunk(counter)
+        while c < n_chunks:
+            for a in range(bounds[c], bounds[c + 1]):
                 xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
                 rho_a = rho[a]
                 fluid_a = a < n_fluid
@@ -194,143 +187,148 @@ def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass,
                 out[order[a]] = m0 * s if (uniform_mass and not use_delta) else s
                 if store_F:
                     len_in[a] = k - start
+            c = next_chunk(counter)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fluid, kid, kc,
                 reach2, cs, h, ci, k_width, R_over_rho, nu_t, F_pairs, nbr_in, len_in, have_F,
-                store_F, dim_tag, n_chunks):
+                store_F, dim_tag, bounds, counter, n_workers):
     """Strain rate S_kl = -sum_b V_b (U_ab)_(k (r_ab)_l) F at every fluid particle, then
     nu_t = (Cs h)^2 sqrt(2 S:S) (eq. (6)), k = C_I Delta^2 2 S:S (Yoshizawa; Delta =
     ``k_width``, the k closure's filter width), R = 2 nu_t S - 2/3 k I (eq. (5)), stored as R/rho (components (0,0), (0,1), [(0,2)], (1,1), [(1,2), (2,2)]).
     Wall rows are left as they are (zero: R is carried by fluid particles only)."""
-    n = X.shape[1]
     dim = len(dim_tag)  # a compile-time constant (module docstring)
     v0 = volume[0]
-    # one parallel region (module docstring: chunks): an equal share of the wall rows, then
-    # of the fluid rows, per chunk
-    for c in prange(n_chunks):
-        if store_F and not have_F:  # the in-support lists and F of the wall rows (no strain)
-            w0, w1 = chunk_range(c, n_chunks, True, n_fluid, n)
-            for a in range(w0, w1):
-                xa2 = X[2, a] if dim == 3 else 0.0
+    # one parallel region; its workers take chunks of rows from ``counter`` (module
+    # docstring: chunks); a wall row only stores its in-support list and F
+    counter[0] = 0
+    n_chunks = bounds.shape[0] - 1
+    for _ in prange(n_workers):
+        c = next_chunk(counter)
+        while c < n_chunks:
+            for a in range(bounds[c], bounds[c + 1]):
+                if a >= n_fluid:
+                    if store_F and not have_F:  # the in-support lists and F of the wall rows (no strain)
+                        xa2 = X[2, a] if dim == 3 else 0.0
+                        start = row_start[a]
+                        k = start
+                        for m in range(start, start + row_len[a]):
+                            k = visit_slot(X, X[0, a], X[1, a], xa2, nbr, m, dim, kid, kc, reach2,
+                                           F_pairs, False, True, nbr_in, k)[7]
+                        len_in[a] = k - start
+                    continue
+                xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
+                s00 = 0.0
+                s01 = 0.0
+                s02 = 0.0
+                s11 = 0.0
+                s12 = 0.0
+                s22 = 0.0
                 start = row_start[a]
                 k = start
                 for m in range(start, start + row_len[a]):
-                    k = visit_slot(X, X[0, a], X[1, a], xa2, nbr, m, dim, kid, kc, reach2,
-                                   F_pairs, False, True, nbr_in, k)[7]
-                len_in[a] = k - start
-        f0, f1 = chunk_range(c, n_chunks, False, n_fluid, n)
-        for a in range(f0, f1):
-            xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
-            s00 = 0.0
-            s01 = 0.0
-            s02 = 0.0
-            s11 = 0.0
-            s12 = 0.0
-            s22 = 0.0
-            start = row_start[a]
-            k = start
-            for m in range(start, start + row_len[a]):
-                b, r0, r1, r2c, rr, F, inside, k = visit_slot(
-                    X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, store_F,
-                    nbr_in, k)
-                if not inside:
-                    continue  # a skin slot: outside the support, the reference drops it
-                u0 = ua0 - U[0, b]
-                u1 = ua1 - U[1, b]
-                w = 1.0 if uniform_volume else volume[b]
-                if dim == 2:
-                    q00 = strain_pair_diagonal(u0, r0, F)
-                    q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
-                    q11 = strain_pair_diagonal(u1, r1, F)
-                    if uniform_volume:
-                        s00 += q00
-                        s01 += q01
-                        s11 += q11
+                    b, r0, r1, r2c, rr, F, inside, k = visit_slot(
+                        X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, store_F,
+                        nbr_in, k)
+                    if not inside:
+                        continue  # a skin slot: outside the support, the reference drops it
+                    u0 = ua0 - U[0, b]
+                    u1 = ua1 - U[1, b]
+                    w = 1.0 if uniform_volume else volume[b]
+                    if dim == 2:
+                        q00 = strain_pair_diagonal(u0, r0, F)
+                        q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
+                        q11 = strain_pair_diagonal(u1, r1, F)
+                        if uniform_volume:
+                            s00 += q00
+                            s01 += q01
+                            s11 += q11
+                        else:
+                            s00 += w * q00
+                            s01 += w * q01
+                            s11 += w * q11
                     else:
-                        s00 += w * q00
-                        s01 += w * q01
-                        s11 += w * q11
+                        u2 = ua2 - U[2, b]
+                        q00 = strain_pair_diagonal(u0, r0, F)
+                        q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
+                        q02 = strain_pair_off_diagonal(u0, r2c, u2, r0, F)
+                        q11 = strain_pair_diagonal(u1, r1, F)
+                        q12 = strain_pair_off_diagonal(u1, r2c, u2, r1, F)
+                        q22 = strain_pair_diagonal(u2, r2c, F)
+                        if uniform_volume:
+                            s00 += q00
+                            s01 += q01
+                            s02 += q02
+                            s11 += q11
+                            s12 += q12
+                            s22 += q22
+                        else:
+                            s00 += w * q00
+                            s01 += w * q01
+                            s02 += w * q02
+                            s11 += w * q11
+                            s12 += w * q12
+                            s22 += w * q22
+                if store_F:
+                    len_in[a] = k - start
+                if uniform_volume:
+                    s00 = -(v0 * s00)
+                    s01 = -(v0 * s01)
+                    s02 = -(v0 * s02)
+                    s11 = -(v0 * s11)
+                    s12 = -(v0 * s12)
+                    s22 = -(v0 * s22)
                 else:
-                    u2 = ua2 - U[2, b]
-                    q00 = strain_pair_diagonal(u0, r0, F)
-                    q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
-                    q02 = strain_pair_off_diagonal(u0, r2c, u2, r0, F)
-                    q11 = strain_pair_diagonal(u1, r1, F)
-                    q12 = strain_pair_off_diagonal(u1, r2c, u2, r1, F)
-                    q22 = strain_pair_diagonal(u2, r2c, F)
-                    if uniform_volume:
-                        s00 += q00
-                        s01 += q01
-                        s02 += q02
-                        s11 += q11
-                        s12 += q12
-                        s22 += q22
-                    else:
-                        s00 += w * q00
-                        s01 += w * q01
-                        s02 += w * q02
-                        s11 += w * q11
-                        s12 += w * q12
-                        s22 += w * q22
-            if store_F:
-                len_in[a] = k - start
-            if uniform_volume:
-                s00 = -(v0 * s00)
-                s01 = -(v0 * s01)
-                s02 = -(v0 * s02)
-                s11 = -(v0 * s11)
-                s12 = -(v0 * s12)
-                s22 = -(v0 * s22)
-            else:
-                s00 = -s00
-                s01 = -s01
-                s02 = -s02
-                s11 = -s11
-                s12 = -s12
-                s22 = -s22
-            # the closure at particle a: eqs. (5)-(6), sphval.solver.turbulence
-            if dim == 2:
-                S2 = double_contraction_2d(s00, s01, s11)
-            else:
-                S2 = double_contraction_3d(s00, s01, s02, s11, s12, s22)
-            nut = eddy_viscosity(S2, cs, h)
-            k = yoshizawa_k(S2, ci, k_width)
-            rho_a = rho[a]
-            nu_t[a] = nut
-            if dim == 2:
-                R_over_rho[0, a] = reynolds_stress_component(nut, s00, k, True) / rho_a
-                R_over_rho[1, a] = reynolds_stress_component(nut, s01, k, False) / rho_a
-                R_over_rho[2, a] = reynolds_stress_component(nut, s11, k, True) / rho_a
-            else:
-                R_over_rho[0, a] = reynolds_stress_component(nut, s00, k, True) / rho_a
-                R_over_rho[1, a] = reynolds_stress_component(nut, s01, k, False) / rho_a
-                R_over_rho[2, a] = reynolds_stress_component(nut, s02, k, False) / rho_a
-                R_over_rho[3, a] = reynolds_stress_component(nut, s11, k, True) / rho_a
-                R_over_rho[4, a] = reynolds_stress_component(nut, s12, k, False) / rho_a
-                R_over_rho[5, a] = reynolds_stress_component(nut, s22, k, True) / rho_a
+                    s00 = -s00
+                    s01 = -s01
+                    s02 = -s02
+                    s11 = -s11
+                    s12 = -s12
+                    s22 = -s22
+                # the closure at particle a: eqs. (5)-(6), sphval.solver.turbulence
+                if dim == 2:
+                    S2 = double_contraction_2d(s00, s01, s11)
+                else:
+                    S2 = double_contraction_3d(s00, s01, s02, s11, s12, s22)
+                nut = eddy_viscosity(S2, cs, h)
+                k = yoshizawa_k(S2, ci, k_width)
+                rho_a = rho[a]
+                nu_t[a] = nut
+                if dim == 2:
+                    R_over_rho[0, a] = reynolds_stress_component(nut, s00, k, True) / rho_a
+                    R_over_rho[1, a] = reynolds_stress_component(nut, s01, k, False) / rho_a
+                    R_over_rho[2, a] = reynolds_stress_component(nut, s11, k, True) / rho_a
+                else:
+                    R_over_rho[0, a] = reynolds_stress_component(nut, s00, k, True) / rho_a
+                    R_over_rho[1, a] = reynolds_stress_component(nut, s01, k, False) / rho_a
+                    R_over_rho[2, a] = reynolds_stress_component(nut, s02, k, False) / rho_a
+                    R_over_rho[3, a] = reynolds_stress_component(nut, s11, k, True) / rho_a
+                    R_over_rho[4, a] = reynolds_stress_component(nut, s12, k, False) / rho_a
+                    R_over_rho[5, a] = reynolds_stress_component(nut, s22, k, True) / rho_a
+            c = next_chunk(counter)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_mass, n_fluid,
                kid, kc, reach2, mu, h, av_code, av_alpha, sound, use_turb, R_over_rho, gravity,
-               order, A, F_pairs, nbr_in, len_in, have_F, store_F, dim_tag, n_chunks):
+               order, A, F_pairs, nbr_in, len_in, have_F, store_F, dim_tag, bounds, counter, n_workers):
     """dU_a/dt = sum_b m_b [eq. (11) + eq. (12) + eq. (13) (+ artificial viscosity)] - g,
     eq. (14), for every particle (walls too: their sum is the force the fluid exerts on
     them, which gives the force on an obstacle), written to ``A`` in the original order
     (``A[:, order[a]]``). ``av_code`` is the artificial-viscosity entry's compiled code
     (0: none, 1: Monaghan with ``av_alpha`` and sound speed ``sound``)."""
-    n = X.shape[1]
     dim = len(dim_tag)  # a compile-time constant (module docstring)
     m0 = mass[0]
     use_av = av_code == 1
-    # one parallel region (module docstring: chunks); each chunk takes an equal share of the
-    # fluid rows, then of the wall rows (few of which have neighbours)
-    for c in prange(n_chunks):
-        for walls in (False, True):
-            a0, a1 = chunk_range(c, n_chunks, walls, n_fluid, n)
-            for a in range(a0, a1):
+    # one parallel region; its workers take chunks of rows from ``counter`` (module
+    # docstring: chunks)
+    counter[0] = 0
+    n_chunks = bounds.shape[0] - 1
+    for _ in prange(n_workers):
+        c = next_chunk(counter)
+        while c < n_chunks:
+            for a in range(bounds[c], bounds[c + 1]):
                 xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
                 rho_a = rho[a]
                 pa = p_over_rho2[a]
@@ -414,6 +412,7 @@ def force_pass(row_start, row_len, nbr, X, U, rho, p_over_rho2, mass, uniform_ma
                 else:
                     A[1, o] = acc1
                     A[2, o] = acc2 - gravity
+            c = next_chunk(counter)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
