@@ -23,6 +23,7 @@ inside ``runs/`` (:func:`sphval.io.atomic.safe_rmtree`).
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import re
@@ -38,6 +39,8 @@ from .. import __version__
 from ..io.atomic import (OutputError, check_slug, ensure_inside, safe_rmtree, write_atomic,
                         write_bytes, write_text_atomic)
 from ..io import rundir
+from ..io.rundir import RunDirError
+from ..io.verify import HEADLINE_METRICS, VerifiedRun, crashed_before_files, verify_run
 from ..solver.config import SimConfig
 
 SOLVER_SCHEMA = 2  # bump when the solver's results change (CHANGELOG.md says what moved)
@@ -51,8 +54,7 @@ CORRUPT = rundir.CORRUPT  # files that do not match the marker: reported and red
 INDEX_CONFIG_COLUMNS = ("case", "dx", "kernel", "cs", "turbulence", "density_diffusion",
                         "h_over_dx", "t_end")
 COST_COLUMNS = ("n_fluid", "n_wall", "n_steps", "wall_time_s", "particle_steps_per_s")
-METRIC_COLUMNS = ("front_rms_Z", "front_max_abs_Z", "arrival_rms_T", "best_shift_T",
-                  "best_shift_s", "front_rms_Z_shifted", "height_rms_H")
+METRIC_COLUMNS = HEADLINE_METRICS  # metrics.json's headline numbers (sphval.io.verify)
 
 
 def canonical_json(cfg: SimConfig | dict) -> str:
@@ -422,23 +424,77 @@ class ResultStore:
         with short_lock(self.root / ".index.lock"):
             return self._write_index()
 
-    def _write_index(self) -> Path:
+    def _index_frame(self) -> pd.DataFrame:
         rows = self.index_rows()
         columns = (["key", "label", "experiment", "group", "status", "reason"]
                    + list(INDEX_CONFIG_COLUMNS) + ["max_escaped"] + list(METRIC_COLUMNS)
                    + list(COST_COLUMNS))
         frame = pd.DataFrame(rows)
-        if frame.empty:
-            frame = pd.DataFrame(columns=columns)
+        return pd.DataFrame(columns=columns) if frame.empty else frame
+
+    def _write_index(self) -> Path:
+        frame = self._index_frame()
         return write_atomic(self.index_path,
                             lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
 
+    # ----------------------------------------------------------------- verified reading
+    def verified_runs(self) -> dict[str, VerifiedRun | None]:
+        """Every finished run of the folder, verified (:func:`sphval.io.verify.verify_run`
+        against its key): key -> the run as read, or None for a failed run that raised
+        before it wrote any file (only error.txt; it has an index row, not a run). Runs
+        without a marker are pending and left out. A corrupt run (files that differ from
+        its marker) or one that does not verify raises :class:`RunDirError` naming it:
+        what is read from the cache is what the marker and the schema vouch for, never a
+        partial or a stale view (the next sweep redoes a corrupt run)."""
+        out: dict[str, VerifiedRun | None] = {}
+        if not self.runs_dir.is_dir():
+            return out
+        for p in sorted(self.runs_dir.iterdir()):
+            if not (p.is_dir() and KEY_RE.fullmatch(p.name) and (p / MARKER).exists()):
+                continue
+            key = p.name
+            if self.status(key) == CORRUPT:
+                raise RunDirError(f"{self.corrupt[key]} (a corrupt run; the next sweep redoes it)")
+            out[key] = None if crashed_before_files(p) else verify_run(p, key)
+        return out
+
+    def index_frame(self, experiment: str | None = None) -> pd.DataFrame:
+        """index.csv's table rebuilt from the verified runs (:meth:`verified_runs`), never
+        read from the file: a stale or foreign index.csv cannot show rows that are not
+        runs. The same columns and values as the file a sweep writes (it is written and
+        read back as CSV); only ``experiment``'s runs when given."""
+        self.verified_runs()
+        text = self._index_frame().to_csv(index=False, float_format="%.9g")
+        frame = pd.read_csv(io.StringIO(text))
+        if experiment is not None and not frame.empty:
+            names = frame["experiment"].fillna("").astype(str).str.split(";")
+            frame = frame[names.apply(lambda lst: experiment in lst)].reset_index(drop=True)
+        return frame
+
+    def manifest(self, name: str) -> dict:
+        """``experiments/NAME.json``, checked: a JSON object naming experiment ``name`` whose
+        ``runs`` is a list of objects with a run key each. :class:`RunDirError` naming the
+        file otherwise (a broken manifest is an error, not an empty experiment);
+        FileNotFoundError when the experiment was never swept here."""
+        d = self.root / "experiments"
+        path = ensure_inside(d / f"{check_slug('experiment name', name)}.json", d)
+        if not path.exists():
+            raise FileNotFoundError(path)
+        data = rundir.read_json(path)
+        if data.get("name") != name:
+            raise RunDirError(f"{path}: names experiment {data.get('name')!r}, not {name!r}")
+        runs = data.get("runs")
+        if not isinstance(runs, list):
+            raise RunDirError(f"{path}: no list of runs")
+        for i, r in enumerate(runs):
+            if not isinstance(r, dict) or not isinstance(r.get("key"), str) \
+                    or not KEY_RE.fullmatch(r["key"]):
+                raise RunDirError(f"{path}: run {i + 1} has no run key: {r!r}"[:200])
+        return data
+
 
 def load_index(results="results", experiment: str | None = None) -> pd.DataFrame:
-    """index.csv as a DataFrame; only ``experiment``'s runs when given."""
-    path = Path(results) / "index.csv"
-    frame = pd.read_csv(path) if path.is_file() else pd.DataFrame()
-    if experiment is not None and not frame.empty:
-        names = frame["experiment"].fillna("").astype(str).str.split(";")
-        frame = frame[names.apply(lambda lst: experiment in lst)].reset_index(drop=True)
-    return frame
+    """The cache's index as a DataFrame, rebuilt from its verified runs
+    (:meth:`ResultStore.index_frame`; a stale or foreign index.csv is not read); only
+    ``experiment``'s runs when given. :class:`RunDirError` for a corrupt or unverifiable run."""
+    return ResultStore(results).index_frame(experiment)

@@ -78,6 +78,14 @@ def safe_rmtree(path, root, missing_ok: bool = True) -> None:
     shutil.rmtree(p)
 
 
+def os_error_message(exc: OSError) -> str:
+    """The command line's one line for an OSError: ``FILENAME: reason`` (``sphval.cli.main``
+    prints it after ``sphval: error:``; the API raises it as a SphvalError)."""
+    text = str(exc).strip()
+    reason = exc.strerror or (text.splitlines()[0] if text else type(exc).__name__)
+    return f"{exc.filename}: {reason}" if exc.filename else reason
+
+
 def _os_error(path, exc: OSError) -> OutputError:
     reason = exc.strerror or type(exc).__name__
     return OutputError(f"cannot write {str(path)!r}: {reason}")

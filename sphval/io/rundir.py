@@ -16,7 +16,9 @@ A run directory holds::
 
 Readers come in two strengths: ``read_*`` raise :class:`RunDirError` with a one-line reason
 (for ``compare``, which must refuse a bad run), and ``load_json`` returns None for a missing or
-unreadable file (for scans that report the problem and go on).
+unreadable file (for scans that report the problem and go on). Checking a whole run before it
+is shown (the configuration against its schema, the status, every file parsing as what it
+claims, the marker) is :func:`sphval.io.verify.verify_run`, built on these readers.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import hashlib
 import json
 import math
 import re
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -37,8 +40,9 @@ __all__ = [
     "ERROR", "COMPARE_ERROR", "T_COLUMN", "FRONT_COLUMN", "HEIGHT_COLUMN", "SPEED_COLUMN",
     "FORCE_COLUMN", "PROBE_U_COLUMN", "COMPLETED", "FAILED", "RunDirError",
     "front_column", "front_columns", "load_json", "read_json", "read_config", "read_meta",
-    "read_timeseries", "read_numeric_csv", "marker_status", "write_marker", "verify_marker", "update_marker",
-    "CorruptRunError", "CORRUPT", "snapshot_paths", "load_snapshot", "require_float",
+    "read_timeseries", "read_numeric_csv", "numeric_columns", "first_line", "marker_status",
+    "write_marker", "verify_marker", "marker_key", "update_marker", "CorruptRunError", "CORRUPT",
+    "snapshot_paths", "load_snapshot", "snapshot_time", "require_float",
 ]
 
 # ----------------------------------------------------------------------------- file names
@@ -141,12 +145,35 @@ def read_timeseries(run_dir) -> pd.DataFrame:
     try:
         ts = pd.read_csv(path)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise RunDirError(f"{path}: unreadable CSV ({str(exc).splitlines()[0]})") from None
+        raise RunDirError(f"{path}: unreadable CSV ({first_line(exc)})") from None
     if T_COLUMN not in ts.columns:
         raise RunDirError(f"{path}: no {T_COLUMN!r} column")
     if ts.empty:
         raise RunDirError(f"{path}: no samples")
     return ts
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of an exception's message (its type's name when it has none)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def numeric_columns(frame: pd.DataFrame, path, text=()) -> pd.DataFrame:
+    """``frame`` (read from ``path``) with every column but ``text`` numeric (empty fields
+    are NaN); a :class:`RunDirError` naming the file, the column and the row of the first
+    value that is not a number."""
+    for col in frame.columns:
+        if col in text or frame[col].dtype.kind in "biuf":
+            continue
+        values = pd.to_numeric(frame[col], errors="coerce")
+        bad = values.isna() & frame[col].notna()
+        if bad.any():
+            row = int(bad.to_numpy().argmax())
+            raise RunDirError(f"{path}: column {col!r}, row {row + 2}: "
+                              f"{frame[col].iloc[row]!r} is not a number")
+        frame[col] = values
+    return frame
 
 
 def read_numeric_csv(path) -> pd.DataFrame:
@@ -157,18 +184,8 @@ def read_numeric_csv(path) -> pd.DataFrame:
     try:
         frame = pd.read_csv(path)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise RunDirError(f"{path}: unreadable CSV ({str(exc).splitlines()[0]})") from None
-    for col in frame.columns:
-        if frame[col].dtype.kind in "biuf":
-            continue
-        values = pd.to_numeric(frame[col], errors="coerce")
-        bad = values.isna() & frame[col].notna()
-        if bad.any():
-            row = int(bad.to_numpy().argmax())
-            raise RunDirError(f"{path}: column {col!r}, row {row + 2}: "
-                              f"{frame[col].iloc[row]!r} is not a number")
-        frame[col] = values
-    return frame
+        raise RunDirError(f"{path}: unreadable CSV ({first_line(exc)})") from None
+    return numeric_columns(frame, path)
 
 
 def require_float(cfg: dict, key: str, where) -> float:
@@ -283,6 +300,12 @@ def verify_marker(run_dir, key: str | None = None) -> str:
     return data["status"]
 
 
+def marker_key(run_dir) -> str | None:
+    """The key a well-formed marker records (check it first with :func:`verify_marker`)."""
+    key = _read_marker(Path(run_dir)).get("key")
+    return key if isinstance(key, str) else None
+
+
 def update_marker(run_dir, names) -> None:
     """After the analysis stage (or the cache) rewrote the derived files ``names`` (e.g.
     metrics.json, run.json) of a marked run: record their new size and sha256. Only those
@@ -317,8 +340,28 @@ def snapshot_paths(run_dir) -> list[Path]:
     return sorted(d.glob("snapshot_*.npz")) if d.is_dir() else []
 
 
+def _snapshot_error(path, exc: BaseException) -> RunDirError:
+    return RunDirError(f"{path}: not a sphval snapshot ({first_line(exc)})")
+
+
+_NPZ_ERRORS = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile)
+
+
 def load_snapshot(path) -> dict:
     """One NPZ snapshot as a dict of arrays (``t``, ``position`` (dim, N), ``velocity``,
-    ``density``, ``pressure``, ``kind``, ``dx``, ``dim``)."""
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
+    ``density``, ``pressure``, ``kind``, ``dx``, ``dim``); :class:`RunDirError` naming the
+    file when it is not a NumPy archive or cannot be read (never a raw NumPy error)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except _NPZ_ERRORS as exc:
+        raise _snapshot_error(path, exc) from None
+
+
+def snapshot_time(path) -> float:
+    """The time [s] of one NPZ snapshot, reading only its ``t`` array."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return float(data["t"])
+    except (*_NPZ_ERRORS, TypeError) as exc:
+        raise _snapshot_error(path, exc) from None

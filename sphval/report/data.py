@@ -19,6 +19,7 @@ import pandas as pd
 
 from ..io import rundir
 from ..io.rundir import RunDirError
+from ..io.verify import verify_run
 from ..solver.config import FIELDS
 from ..solver.setup import PAPER_AS_WRITTEN, scheme_of
 from ..validation.compare import ensure_metrics
@@ -280,6 +281,11 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
                 except (KeyError, ValueError, TypeError) as exc:
                     problem = f"bad geometry in config.json: {exc}"
             problem = problem or analysis_problem
+            if problem is None:
+                try:  # every file what it claims (sphval.io.verify), as load_run reads it
+                    verify_run(d, d.name)
+                except RunDirError as exc:
+                    problem = f"it does not verify: {exc}"
             if problem:
                 run.status = "failed"
                 run.reason = f"cached as completed but {problem}"

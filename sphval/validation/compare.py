@@ -2,8 +2,9 @@
 
 :func:`compare_run` reads ``config.json`` and ``timeseries.csv`` of a run (see
 ``docs/run-format.md``), computes every applicable metric and writes ``metrics.json``
-beside the run.  :func:`format_table` renders the result; :func:`main_compare` is the
-CLI entry (``python -m sphval compare RUN_DIR [--reference NAME]``).
+beside the run.  :func:`format_table` renders the result; :func:`main_compare` runs the
+stage alone. ``sphval compare RUN_DIR`` verifies the run (:mod:`sphval.io.verify`) before it
+calls :func:`compare_run` (:func:`sphval.api.compare`).
 
 What is compared: every target of :data:`~sphval.validation.targets.TARGETS` that applies
 to the run's case (its ``Comparisons``), one module each under
@@ -215,6 +216,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
         "estimators": list(fronts_Z),
         "reference_requested": reference,
         "status": meta.get("status"),
+        "reason": meta.get("reason"),  # why a failed run stopped (format_table heads with it)
         "T_range": [float(np.nanmin(T)), float(np.nanmax(T))] if np.isfinite(T).any() else None,
         "conventions": {
             "T": "n t sqrt(g/a)", "Z": "x_front/a", "tau": "t sqrt(g/a)", "H": "eta/H0",
@@ -258,8 +260,12 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
 # ----------------------------------------------------------------------------- table
 def format_table(metrics: dict) -> str:
     """A readable fixed-width table of a :func:`compare_run` result: the run, each target's
-    lines (in registry order), the estimator spread and what was skipped."""
+    lines (in registry order), the estimator spread and what was skipped. The metrics of a
+    failed run are headed by a ``FAILED RUN: reason`` line."""
     lines: list[str] = []
+    if metrics.get("status") == "failed":  # shown only on request (--show-failed): said first
+        lines.append(f"FAILED RUN: {metrics.get('reason') or 'meta.json status failed'} - "
+                     "these numbers are not validation results")
     default = metrics.get("default_estimator")
     n2 = metrics.get("n2")
     lines.append(
@@ -291,7 +297,9 @@ def format_table(metrics: dict) -> str:
 
 # ----------------------------------------------------------------------------- CLI
 def main_compare(run_dir, reference: str | None = None) -> int:
-    """CLI entry: compare, print the table; 0 on success, 2 with a one-line error."""
+    """The analysis stage alone on a run folder: compare, print the table; 0 on success, 2
+    with a one-line error. ``sphval compare`` (:func:`sphval.cli.cmd_compare`) verifies the
+    run first and refuses a failed run (:func:`sphval.api.compare`)."""
     try:
         if (Path(run_dir) / rundir.MARKER).exists():  # a cached run: only what its marker vouches for
             rundir.verify_marker(run_dir)
