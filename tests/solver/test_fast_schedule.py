@@ -62,3 +62,23 @@ def test_the_chunking_changes_no_number(case, over):
     for other in outs[1:]:
         for x, y in zip(outs[0], other):
             assert np.array_equal(x, y)
+
+
+@pytest.mark.parametrize("load,env,spin", [
+    (0.1, {}, "300000"),                             # idle: a bounded spin
+    (1.5, {}, None),                                 # loaded: never spin
+    (0.1, {"OMP_WAIT_POLICY": "active"}, None),      # an explicit policy wins
+    (0.1, {"GOMP_SPINCOUNT": "7"}, "7"),             # an explicit spin count wins
+])
+def test_idle_workers_spin_a_bounded_while_only_on_an_idle_machine(monkeypatch, load, env, spin):
+    import os
+
+    import sphval.solver.fast as fast
+
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    monkeypatch.delenv("GOMP_SPINCOUNT", raising=False)
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+    fast._bounded_spin_where_idle()
+    assert os.environ.get("GOMP_SPINCOUNT") == spin
