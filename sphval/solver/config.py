@@ -58,6 +58,7 @@ class SimConfig:
     rho0: float = _f(1000.0, "reference density [kg/m^3]", unit="kg/m^3", lo=0.0, hi=1e5, lo_open=True)
     sound_speed: float = _f(35.0, "numerical speed of sound c in EOS (15) [m/s]", unit="m/s", lo=0.0, hi=1e4, lo_open=True)
     sound_speed_model: str = _f("fixed", "how c is set (see `sphval list`): 'fixed' (sound_speed as given) or 'ratio' (c = sound_speed_ratio * sqrt(g H1); the resolved sound_speed is the value used)")
+    sound_speed_flow_factor: float = _f(10.0, "c / sqrt(2 g H) when sound_speed_model = 'flow' (H = max(H1, H2), the deepest initial water)", unit="-", lo=0.0, hi=1000.0, lo_open=True)
     sound_speed_ratio: float = _f(20.0, "c / sqrt(g H1) when sound_speed_model = 'ratio'", unit="-", lo=0.0, hi=1000.0, lo_open=True)
     viscosity: float = _f(1.0e-3, "dynamic viscosity mu in eq. (12) [Pa s]", unit="Pa s", lo=0.0, hi=1e3)
     gravity: float = _f(9.81, "gravitational acceleration [m/s^2]", unit="m/s^2", lo=0.0, hi=100.0)
@@ -234,6 +235,26 @@ def check_fields(cfg: SimConfig) -> None:
                 _check_range(name, v, meta)
 
 
+def check_flow_mach(cfg: SimConfig) -> None:
+    """The Mach bound: the flow's speed scale sqrt(2 g H) (H = max(H1, H2)) over c may not
+    exceed :data:`sphval.solver.eos.FLOW_MACH_LIMIT` (a softer c is not weakly compressible)."""
+    from .eos import FLOW_MACH_LIMIT, flow_speed_scale, mach_number
+
+    depth = max(cfg.column_height, cfg.downstream_depth)
+    scale = flow_speed_scale(cfg.gravity, depth)
+    ma = mach_number(scale, cfg.sound_speed)
+    if ma > FLOW_MACH_LIMIT:
+        if cfg.sound_speed_model == "flow":
+            raise ConfigError(
+                f"sound_speed_flow_factor={cfg.sound_speed_flow_factor:g} breaks the Mach bound: "
+                f"Ma = sqrt(2 g H) / c = {ma:.3g} (allowed <= {FLOW_MACH_LIMIT:g}); allowed "
+                f"sound_speed_flow_factor >= {1.0 / FLOW_MACH_LIMIT:g}")
+        raise ConfigError(
+            f"sound_speed={cfg.sound_speed:.4g} m/s breaks the Mach bound: sqrt(2 g H) = "
+            f"{scale:.3g} m/s for H = {depth:g} m is Ma = {ma:.3g} of it (allowed <= "
+            f"{FLOW_MACH_LIMIT:g}); allowed sound_speed >= {scale / FLOW_MACH_LIMIT:.4g} m/s")
+
+
 def check_consistency(cfg: SimConfig) -> None:
     """The rules that tie fields together: a polynomial gate has coefficients, a gate needs
     a dry bed, the velocity probe and the snapshot times lie inside the tank and the run,
@@ -250,6 +271,7 @@ def check_consistency(cfg: SimConfig) -> None:
     if cfg.column_width > cfg.tank_length:
         raise ConfigError(f"column_width={cfg.column_width} exceeds tank_length={cfg.tank_length}")
     smallest = min([cfg.column_width, cfg.column_height]
+    check_flow_mach(cfg)
                    + ([cfg.downstream_depth] if cfg.downstream_depth > 0 else [])
                    + ([cfg.tank_width] if cfg.dim == 3 else []))
     if smallest / cfg.dx < 4.0 - 1e-9:

@@ -17,6 +17,33 @@ def density_from_pressure(p, rho0: float, c: float):
     return rho0 + np.asarray(p) / (c * c)
 
 
+def flow_speed_scale(gravity: float, depth: float) -> float:
+    """sqrt(2 g H) [m/s]: the free-fall speed of a water depth H, the scale of a dam break's
+    speeds (Ritter's dry-bed front runs at 2 sqrt(g H) = sqrt(2) times it)."""
+    return math.sqrt(2.0 * gravity * depth)
+
+
+# The largest Mach number sqrt(2 g H) / c a run may start with. A weakly-compressible scheme's
+# density error grows as Ma^2; Ritter's dry-bed front runs at sqrt(2) sqrt(2 g H), so at this
+# bound the front's Mach number is 0.28 and its density error ~8 %, near the default
+# density_error_limit (10 %) at which a run is stopped. Above it the run would not be
+# weakly compressible: it is refused before it starts.
+FLOW_MACH_LIMIT = 0.2
+
+
+def mach_number(speed: float, c: float) -> float:
+    """Ma = speed / c."""
+    return speed / c
+
+
+def sound_speed_for_flow(factor: float, gravity: float, depth: float) -> float:
+    """The numerical sound speed c = factor * sqrt(2 g H) [m/s] (``sound_speed_model =
+    'flow'``): ``factor`` times the flow's speed scale :func:`flow_speed_scale`, so that the
+    Mach number of the flow, and with it the density error (~ Ma^2), is the same in every
+    case whatever its size."""
+    return factor * flow_speed_scale(gravity, depth)
+
+
 def sound_speed_for_ratio(ratio: float, gravity: float, depth: float) -> float:
     """The numerical sound speed c = ratio * sqrt(g H) [m/s] for a sound-speed ratio
     c / sqrt(g H) (the shallow-water wave speed of the initial water depth H): the usual way

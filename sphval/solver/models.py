@@ -238,6 +238,10 @@ SOUND_SPEEDS = _registry(
     Model("ratio", "c = sound_speed_ratio sqrt(g H1), a multiple of the shallow-water wave speed "
           "of the initial depth (how most weakly-compressible codes set it; e.g. 50 in "
           "TrixiParticles' Lobovsky runs)", params=("sound_speed_ratio",)),
+    Model("flow", "c = sound_speed_flow_factor sqrt(2 g H), H = max(H1, H2): a multiple of the "
+          "free-fall speed of the deepest initial water, the scale of a dam break's largest "
+          "speeds (c >= 10 x the largest speed is the usual weakly-compressible rule)",
+          params=("sound_speed_flow_factor",)),
 )
 
 

@@ -25,7 +25,7 @@ from .config import (
     check_finite,
     coerce,
 )
-from .eos import sound_speed_for_ratio
+from .eos import sound_speed_for_flow, sound_speed_for_ratio
 from .errors import ConfigError
 from .fronts import FRONT_ESTIMATORS
 from .models import REGISTRIES, canonical_parameters
@@ -72,6 +72,35 @@ SCHEME_REASONS = {
                  "'dalrymple-rogers' (k = C_I dx^2 2S:S) is the alternative",
 }
 SCHEMES = {"default": {}, "paper": PAPER_AS_WRITTEN}
+
+
+# the sound-speed entries that compute c from the case: their parameter and c(parameter, g, depth)
+_SOUND_SPEED_RULES = {
+    "ratio": ("sound_speed_ratio", sound_speed_for_ratio),
+    "flow": ("sound_speed_flow_factor", sound_speed_for_flow),
+}
+
+
+def resolve_sound_speed(values: dict, overrides: dict) -> None:
+    """Set ``values['sound_speed']`` from the case where ``sound_speed_model`` computes it
+    ('ratio': from H1; 'flow': from the deepest initial water): the sound speed recorded in
+    config.json is the one the run uses. A sound speed given beside such a model is refused
+    (the model would silently replace it)."""
+    model = values.get("sound_speed_model", FIELDS["sound_speed_model"].default)
+    if model not in _SOUND_SPEED_RULES:
+        return
+    param, rule = _SOUND_SPEED_RULES[model]
+    if "sound_speed" in overrides:
+        raise ConfigError(f"sound_speed_model={model} sets sound_speed from {param}; "
+                          "give one of them, not both (or sound_speed_model=fixed)")
+    factor = values.get(param, FIELDS[param].default)
+    g = values.get("gravity", FIELDS["gravity"].default)
+    h1 = values.get("column_height", FIELDS["column_height"].default)
+    h2 = values.get("downstream_depth", FIELDS["downstream_depth"].default)
+    numbers = all(isinstance(v, (int, float)) and math.isfinite(v) for v in (factor, g, h1, h2))
+    if numbers and factor > 0 and g >= 0 and h1 > 0:  # else the field checks say what is wrong
+        depth = h1 if model == "ratio" else max(h1, h2)
+        values["sound_speed"] = rule(factor, g, depth)
 
 
 def paper_dt(case: str, dx: float) -> float:
@@ -162,17 +191,7 @@ def resolve(case: str, overrides: dict[str, Any] | None = None,
     for key in values:
         if key not in FIELDS:
             raise ConfigError(f"unknown configuration key {key!r}")
-    if values.get("sound_speed_model") == "ratio":
-        # c follows from the ratio (checked with the other fields below): the sound speed
-        # recorded in config.json is the one the run uses
-        if "sound_speed" in overrides:
-            raise ConfigError("sound_speed_model=ratio sets sound_speed from sound_speed_ratio; "
-                              "give one of them, not both")
-        ratio = values.get("sound_speed_ratio", FIELDS["sound_speed_ratio"].default)
-        if isinstance(ratio, (int, float)) and ratio > 0:
-            values["sound_speed"] = sound_speed_for_ratio(
-                ratio, values.get("gravity", FIELDS["gravity"].default),
-                values.get("column_height", FIELDS["column_height"].default))
+    resolve_sound_speed(values, overrides)
     if preset.get("timestep") == "fixed" and "dt" not in overrides:
         values["dt"] = paper_dt(case, values.get("dx", FIELDS["dx"].default))
     if "snapshot_times" not in overrides:

@@ -1033,15 +1033,30 @@ def _(env, monkeypatch):
 
 @case("c9-blown-up-run-prints-no-warnings")
 def _(env):
-    # a real process: pytest would otherwise collect the warnings before they reach stderr
-    p = _sphval("run", "dry-bed-1", "--dx", "0.02", "--t-end", "0.05", "--set", "sound_speed=1",
-                "--set", "density_error_limit=10", "--out", env.tmp / "o")
+    # a real process: pytest would otherwise collect the warnings before they reach stderr.
+    # c = 1 m/s blows the run up; the Mach bound refuses it before the run
+    # (sphval.solver.config.check_flow_mach), so this process switches that check off
+    argv = ["run", "dry-bed-1", "--dx", "0.02", "--t-end", "0.05", "--set", "sound_speed=1",
+            "--set", "density_error_limit=10", "--out", str(env.tmp / "o")]
+    code = ("import sys, sphval.solver.config as C; C.check_flow_mach = lambda cfg: None; "
+            "from sphval.cli import main; sys.exit(main(sys.argv[1:]))")
+    p = subprocess.Popen([sys.executable, "-c", code, *argv],
+                         env=dict(os.environ, PYTHONPATH=str(SPHVAL_ROOT)),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out, err = p.communicate(timeout=120)
     assert "Traceback" not in err and "RuntimeWarning" not in err, err
     assert p.returncode in (0, 1) and len([ln for ln in err.splitlines() if ln.strip()]) <= 2, err
 
 
 # ---- class cA (issue 23): a physically absurd run is failed, never completed
+refused("cA-sound-speed-breaks-the-mach-bound", RUN + ["--set", "sound_speed=2", "--out", "{tmp}/o"],
+        "sound_speed=2", "Mach bound")
+refused("cA-flow-factor-breaks-the-mach-bound",
+        RUN + ["--set", "sound_speed_model=flow", "--set", "sound_speed_flow_factor=3",
+               "--out", "{tmp}/o"], "sound_speed_flow_factor=3", "Mach bound")
+refused("cA-sound-speed-beside-the-flow-model",
+        RUN + ["--set", "sound_speed_model=flow", "--set", "sound_speed=40", "--out", "{tmp}/o"],
+        "sound_speed_model=flow", "not both")
 refused("cA-fixed-dt-above-the-stability-limit", RUN + ["--scheme", "paper", "--set", "dt=0.5",
                                                         "--out", "{tmp}/o"], "dt=0.5", "stability limit")
 
