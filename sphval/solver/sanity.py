@@ -1,6 +1,6 @@
 """The physical sanity gate: a run that breaks what the physics allows is failed, not completed.
 
-The gate watches four things on every run and records each with its margin in
+The gate watches six things on every run and records each with its margin in
 ``meta.json`` (``sanity``). Its bounds are declared per case (:class:`SanityBounds`, the
 ``sanity`` field of :class:`sphval.solver.cases.Case`), each with the reason for its value.
 
@@ -24,6 +24,19 @@ Largest speed
     moves at 2 sqrt(g H) (Ritter 1892), and a particle falling the whole depth H reaches
     sqrt(2 g H). max |U| over the fluid must stay below ``speed_factor`` sqrt(2 g H), H the
     highest initial water surface.
+
+Mach number
+    A weakly compressible scheme is incompressible only where the flow is slow against the
+    numerical sound speed c: its density varies by about Ma^2 = (|U| / c)^2 (Monaghan 1994,
+    "Simulating free surface flows with SPH", sec. 3). max |U| / c over the fluid must stay
+    at most ``mach_limit``: a run whose c is below the flow's speed is compressible flow,
+    not the dam break the case describes, and is failed, whatever its density error.
+
+Density error
+    max |rho/rho0 - 1| over the fluid, the compressibility the scheme actually shows, against
+    the run's ``density_error_limit`` (a configuration field: the integrator stops a run at
+    the step that passes it; the gate checks it at every diagnostic sample and records the
+    margin, as for the other checks).
 
 Time step
     The stability limits of the leapfrog (:func:`stability_limits`): acoustic
@@ -62,6 +75,14 @@ class SanityBounds:
     mass_loss: float = 0.0  # allowed fraction of fluid particles outside the domain
     mass_reason: str = ("mirror reflection keeps every particle in the tank: one that "
                         "stays outside is a lost particle")
+    mach_limit: float = 0.3  # max |U| / c
+    mach_reason: str = (
+        "a weakly compressible scheme's density error grows as ~Ma^2 (Monaghan 1994): "
+        "Ma = 0.3 gives ~9 %, the default density_error_limit of 0.1; the shipped runs "
+        "reach Ma <= 0.14 (docs/sanity.md)")
+    density_reason: str = (
+        "the run's density_error_limit (a configuration field, default 0.1): the "
+        "compressibility the weakly compressible scheme may show")
     dt_factor: float = 1.0  # a fixed dt may exceed a step's stability limit by this factor
     dt_reason: str = ("the limits already carry their safety factors (cfl, force_cfl, "
                       "viscous_cfl); a fixed dt above them is outside the documented range")
@@ -148,6 +169,10 @@ class SanityMonitor:
         self.energy_excess_t = 0.0
         self.speed_max = 0.0
         self.lost_max = 0.0
+        self.mach_max = 0.0
+        self.mach_t = 0.0
+        self.density_error_max = 0.0
+        self.density_error_t = 0.0
         self.dt_ratio_max = 0.0
         self.dt_ratio_limit = None
 
@@ -205,6 +230,22 @@ class SanityMonitor:
         if speed > self.speed_bound:
             self._fail(f"t = {t:.6g} s: largest speed {speed:.3g} m/s exceeds "
                        f"{b.speed_factor:g} sqrt(2 g H) = {self.speed_bound:.3g} m/s")
+        c = self.cfg.sound_speed
+        mach = speed / c
+        if mach > self.mach_max:
+            self.mach_max, self.mach_t = mach, t
+        if mach > b.mach_limit:
+            self._fail(f"t = {t:.6g} s: Mach number {mach:.3g} (largest speed {speed:.3g} m/s, "
+                       f"sound speed c = {c:.3g} m/s) exceeds {b.mach_limit:g}: the flow is "
+                       f"not weakly compressible; allowed sound_speed >= "
+                       f"{self.speed_bound / b.mach_limit:.3g} m/s (the largest speed the gate "
+                       f"allows, {self.speed_bound:.3g} m/s, at Ma {b.mach_limit:g})")
+        err = row["max_density_error"]
+        if err > self.density_error_max:
+            self.density_error_max, self.density_error_t = err, t
+        if err > self.cfg.density_error_limit:
+            self._fail(f"t = {t:.6g} s: density error max|rho/rho0 - 1| = {err:.3g} exceeds "
+                       f"density_error_limit = {self.cfg.density_error_limit:g}")
         return self.failure
 
     def record(self) -> dict:
@@ -222,6 +263,13 @@ class SanityMonitor:
             "speed_bound_m_per_s": self.speed_bound,
             "speed_over_bound": self.speed_max / self.speed_bound if self.speed_bound else 0.0,
             "mass_lost_max": self.lost_max,
+            "mach_max": self.mach_max,
+            "mach_max_at_s": self.mach_t,
+            "mach_over_limit": self.mach_max / self.bounds.mach_limit,
+            "density_error_max": self.density_error_max,
+            "density_error_at_s": self.density_error_t,
+            "density_error_limit": self.cfg.density_error_limit,
+            "density_error_over_limit": self.density_error_max / self.cfg.density_error_limit,
         }
         if self.cfg.timestep == "fixed":
             out["dt_over_limit_max"] = self.dt_ratio_max

@@ -63,7 +63,7 @@ def _rows_monitor(bounds=SanityBounds()):
 
 def _row(t, ke, pe, speed=0.0, escaped=0):
     return {"t_s": t, "kinetic_energy_J": ke, "potential_energy_J": pe,
-            "max_speed_m_per_s": speed, "escaped": escaped}
+            "max_speed_m_per_s": speed, "escaped": escaped, "max_density_error": 0.0}
 
 
 def test_monitor_fails_energy_gain_mass_loss_and_speed():
