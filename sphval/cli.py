@@ -15,16 +15,16 @@ import threading
 
 from . import api
 from .harness import cli as harness_cli
-from .harness.bench import DEFAULT_CASES, bench_compare, combinations, format_rows
+from .harness.bench import DEFAULT_CASES, bench_compare, bench_executions, format_rows
 from .harness.cost import particle_limit
-from .harness.cli import UsageError, _int_in, add_max_particles
+from .harness.cli import UsageError, add_max_particles
 from .harness.experiments import available_experiments, load_experiment
 from .io.atomic import OutputError
 from .io.runner import collect_warnings, warnings_note
+from .solver.bounds import argtype, bound
 from .solver.cases import CASES
 from .solver.config import ConfigError, field_docs, parse_set
 from .solver.setup import PAPER_AS_WRITTEN, SCHEMES, resolve
-from .solver.execution import Execution
 from .solver.fronts import FRONT_ESTIMATORS
 from .solver.geometry import ParticleLimitError, check_particle_limit
 from .solver.models import REGISTRIES
@@ -130,13 +130,9 @@ def cmd_bench(args) -> int:
     for case, dx in cases:  # validate every case (and its size) before timing any
         values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
         _check_size(resolve(case, {**values, **overrides}), args)
-    if args.repeat < 1:
-        raise UsageError("--repeat must be >= 1")
     backends = [args.backend] if args.backend else None
-    threads = [args.threads] if args.threads is not None else None
-    executions = combinations(backends, threads)
-    for ex in executions:
-        Execution(ex.backend, ex.threads)  # bad values fail before anything runs
+    # the thread count checked, and clamped with run's warning, before anything runs
+    executions = bench_executions(backends, args.threads)
     for case, dx in cases:
         rows = bench_compare(case, dx, steps=args.steps, overrides=overrides,
                              executions=executions, repeat=args.repeat, isolate=args.isolate)
@@ -148,7 +144,7 @@ def cmd_bench(args) -> int:
     return 0
 
 
-MAX_BENCH_STEPS = 100_000
+MAX_BENCH_STEPS = int(bound("steps").hi)  # the bounds table's row (sphval.solver.bounds)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -195,18 +191,19 @@ def build_parser() -> argparse.ArgumentParser:
                         "without --dx is timed at its preset spacing)")
     b.add_argument("--dx", type=float, action="append",
                    help="spacing(s) [m] (default: 0.0025 and 0.001)")
-    b.add_argument("--steps", type=_int_in(1, MAX_BENCH_STEPS), default=50,
+    b.add_argument("--steps", type=argtype("steps"), default=50,
                    help=f"time steps to time, 1 to {MAX_BENCH_STEPS}")
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--json", action="store_true", help="one JSON object per line")
     add_max_particles(b)
-    b.add_argument("--repeat", type=int, default=3,
-                   help="interleaved repeats per combination; medians are reported (default 3)")
+    b.add_argument("--repeat", type=argtype("repeat"), default=3,
+                   help=f"interleaved repeats per combination, 1 to {bound('repeat').hi:g}; "
+                        "medians are reported (default 3)")
     b.add_argument("--isolate", action="store_true",
                    help="each run in its own process (its own peak RSS and JIT load time)")
     b.add_argument("--backend", choices=("numba", "numpy"), default=None,
                    help="only this backend (default: both, side by side)")
-    b.add_argument("--threads", type=int, default=None,
+    b.add_argument("--threads", type=argtype("threads"), default=None,
                    help="only this thread count for numba (default: 1 and all cores; 0 = all)")
     b.set_defaults(func=cmd_bench)
 

@@ -22,6 +22,7 @@ import subprocess
 import sys
 import time
 
+from ..solver.bounds import check
 from ..solver.setup import resolve
 from ..solver.execution import Execution, available_cores, env_threads
 from ..solver.fast import WAIT_VARIABLES
@@ -95,6 +96,19 @@ def combinations(backends=None, threads=None) -> list[Execution]:
     return out
 
 
+def bench_executions(backends=None, threads: int | None = None) -> list[Execution]:
+    """:func:`combinations` for ``bench --backend``/``--threads``: a thread count the user
+    gave (``threads``, or ``SPHVAL_THREADS``) is checked and clamped exactly as ``run``
+    does it (:meth:`Execution.from_env`: above numba's limit, clamped with its warning)."""
+    out: list[Execution] = []
+    for ex in combinations(backends, None if threads is None else [threads]):
+        if ex.backend == "numba" and (threads is not None or env_threads() is not None):
+            ex = Execution.from_env("numba", threads)  # None: SPHVAL_THREADS, named as such
+        if ex not in out:
+            out.append(ex)
+    return out
+
+
 def _isolated(case, dx, steps, overrides, ex: Execution) -> dict:
     cmd = [sys.executable, "-m", "sphval", "bench", "--case", case, "--dx", repr(dx),
            "--steps", str(steps), "--repeat", "1", "--json", "--backend", ex.backend,
@@ -110,6 +124,7 @@ def bench_compare(case: str, dx: float, steps: int = 50, overrides: dict | None 
                   isolate: bool = False) -> list[dict]:
     """One row per execution: medians over ``repeat`` interleaved runs, with every run's
     rate in ``particle_steps_per_s_all``."""
+    steps, repeat = check("steps", steps), check("repeat", repeat)  # the CLI's bounds
     executions = executions or combinations()
     runs: dict[int, list[dict]] = {k: [] for k in range(len(executions))}
     for _ in range(max(repeat, 1)):

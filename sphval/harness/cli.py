@@ -8,14 +8,15 @@ runs becomes a one-line error and exit status 2 in ``sphval.cli.main``.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..io.atomic import OutputError, check_slug, prepare_dir
+from ..solver.bounds import argtype, check_optional
 from ..solver.config import ConfigError
+from ..solver.execution import check_execution
 from .cache import ResultStore
 from .check import report_verdict, run_check
 from .experiments import Experiment, load_experiment
@@ -27,26 +28,6 @@ DEFAULT_REPORTS = "reports"
 
 class UsageError(Exception):
     """Bad command-line input: reported in one line with exit status 2."""
-
-
-def _int_in(lo: int, hi: int | None = None, wording: str | None = None):
-    """An argparse type: an integer in [lo, hi] (no upper bound when hi is None), else a
-    one-line error that says what was expected."""
-    wording = wording or (f"an integer in [{lo}, {hi}]" if hi is not None else f"an integer >= {lo}")
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {wording}, got {text!r}") from None
-        if value < lo or (hi is not None and value > hi):
-            raise argparse.ArgumentTypeError(f"expected {wording}, got {value}")
-        return value
-    return parse
-
-
-_positive_int = _int_in(1, wording="a positive integer")
-_non_negative_int = _int_in(0)
 
 
 def _report_out(out) -> Path:
@@ -99,6 +80,10 @@ def sweep_experiment(name_or_path, results=DEFAULT_RESULTS, jobs: int | None = N
                      progress: bool | None = None, max_runs: int | None = None) -> SweepDone:
     """``sphval sweep`` without its printing and its report (``sphval.sweep`` calls it too).
     Raises ConfigError, UsageError or OutputError before anything is written."""
+    # the numbers first, through the bounds table (sphval.solver.bounds), as the flags are
+    jobs = check_optional("jobs", jobs)
+    max_particles = check_optional("max_particles", max_particles)
+    check_execution(backend, threads)
     exp = load_experiment(name_or_path, max_runs)  # ConfigError -> exit 2, nothing written
     _warn_repeated(exp)
     if force and retry_failed:
@@ -228,20 +213,20 @@ def add_execution_options(parser) -> None:
     parser.add_argument("--backend", choices=("numba", "numpy"), default=None,
                         help="numba (compiled, parallel; default) or numpy (the readable "
                              "reference); default: $SPHVAL_BACKEND or numba")
-    parser.add_argument("--threads", type=_non_negative_int, default=None,
+    parser.add_argument("--threads", type=argtype("threads"), default=None,
                         help="threads per run (numba; 0 = all cores); default: $SPHVAL_THREADS, "
                              "or the cores divided among the sweep's jobs")
 
 
 def add_max_particles(parser) -> None:
-    parser.add_argument("--max-particles", type=_int_in(1, 10**12), default=None, metavar="N",
+    parser.add_argument("--max-particles", type=argtype("max_particles"), default=None, metavar="N",
                         help="refuse runs above N particles (fluid + wall), estimated from the "
                              "geometry before anything is allocated (default: "
                              "$SPHVAL_MAX_PARTICLES or 4000000)")
 
 
 def add_max_runs(parser) -> None:
-    parser.add_argument("--max-runs", type=_positive_int, default=None, metavar="N",
+    parser.add_argument("--max-runs", type=argtype("max_runs"), default=None, metavar="N",
                         help="refuse an experiment that declares more than N runs, counted "
                              "from its axes before any is built (default: $SPHVAL_MAX_RUNS "
                              "or 1000)")
@@ -252,7 +237,7 @@ def add_commands(subparsers) -> None:
     s.add_argument("experiment", metavar="NAME_OR_PATH",
                    help="experiments/NAME.toml or a path to an experiment file")
     s.add_argument("--results", default=DEFAULT_RESULTS, help="results folder (default: results)")
-    s.add_argument("--jobs", type=_positive_int, default=None,
+    s.add_argument("--jobs", type=argtype("jobs"), default=None,
                    help="local worker processes (default: the number of CPUs)")
     s.add_argument("--scheduler", metavar="ADDR",
                    help="run on a Dask cluster (e.g. tcp://host:8786); needs sphval[dask]")
@@ -278,7 +263,7 @@ def add_commands(subparsers) -> None:
     c = subparsers.add_parser("check", help="run (or reuse) an experiment and apply its pass/fail gate")
     c.add_argument("experiment", metavar="NAME", help="experiment with a [check] table, e.g. ci")
     c.add_argument("--results", default=DEFAULT_RESULTS)
-    c.add_argument("--jobs", type=_positive_int, default=None)
+    c.add_argument("--jobs", type=argtype("jobs"), default=None)
     add_execution_options(c)
     add_max_particles(c)
     add_max_runs(c)
@@ -296,7 +281,7 @@ def add_commands(subparsers) -> None:
                     help="scorecards/[scorecard-]NAME.toml or a path (default: scorecard)")
     sc.add_argument("--results", default=DEFAULT_RESULTS)
     sc.add_argument("--out", help="reports folder: writes OUT/scorecard-NAME/ (default: reports)")
-    sc.add_argument("--jobs", type=_positive_int, default=None)
+    sc.add_argument("--jobs", type=argtype("jobs"), default=None)
     sc.add_argument("--scheduler", metavar="ADDR", help="run on a Dask cluster")
     sc.add_argument("--dry-run", action="store_true", help="list the runs and the estimated cost")
     sc.add_argument("--against", metavar="OTHER",

@@ -112,21 +112,18 @@ DEFAULT_MAX_RUNS = 1000
 
 
 def run_limit(value: int | None = None) -> int:
-    """``value`` if given, else ``SPHVAL_MAX_RUNS``, else :data:`DEFAULT_MAX_RUNS`."""
-    if value is not None:
-        return int(value)
+    """``value`` if given, else ``SPHVAL_MAX_RUNS``, else :data:`DEFAULT_MAX_RUNS`; either
+    checked against the row ``max_runs`` of the bounds table (:mod:`sphval.solver.bounds`)."""
     import os
 
+    from ..solver.bounds import check
+
+    if value is not None:
+        return int(check("max_runs", value))
     text = os.environ.get("SPHVAL_MAX_RUNS", "").strip()
     if not text:
         return DEFAULT_MAX_RUNS
-    try:
-        limit = int(text)
-    except ValueError:
-        limit = 0
-    if limit < 1:
-        raise ConfigError(f"SPHVAL_MAX_RUNS={text!r} is not a positive integer")
-    return limit
+    return int(check("max_runs", text, "SPHVAL_MAX_RUNS"))
 
 
 def _check_table(where: str, value: Any) -> dict:

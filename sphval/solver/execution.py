@@ -55,9 +55,10 @@ class Execution:
     def __post_init__(self):
         if self.backend not in BACKENDS:
             raise ConfigError(f"backend={self.backend!r} is not known; allowed: {', '.join(BACKENDS)}")
-        if not isinstance(self.threads, int) or isinstance(self.threads, bool) or self.threads < 0:
-            raise ConfigError(f"threads={self.threads!r} is out of range; allowed an integer >= 0 "
-                              "(0 = all cores)")
+        # the row `threads` of the bounds table (0 = all cores)
+        from .bounds import check
+
+        object.__setattr__(self, "threads", int(check("threads", self.threads)))
 
     @property
     def n_threads(self) -> int:
@@ -98,19 +99,23 @@ class Execution:
         return cls(d.get("backend", DEFAULT_BACKEND), int(d.get("threads", 0)))
 
 
+def check_execution(backend: str | None = None, threads: int | None = None) -> None:
+    """``backend`` and ``threads`` (or ``SPHVAL_BACKEND`` and ``SPHVAL_THREADS``) checked as
+    :meth:`Execution.from_env` checks them, without the clamp and its warning (that comes
+    when the runs' execution is made): so a command refuses them before writing anything."""
+    env_backend = os.environ.get("SPHVAL_BACKEND", "").strip()
+    Execution(backend or env_backend or DEFAULT_BACKEND,
+              threads if threads is not None else (env_threads() or 0))
+
+
 def env_threads() -> int | None:
     """``SPHVAL_THREADS`` as an integer >= 0; None when it is unset or empty."""
     text = os.environ.get("SPHVAL_THREADS", "").strip()
     if not text:
         return None
-    try:
-        value = int(text)
-    except ValueError:
-        raise ConfigError(f"SPHVAL_THREADS={text!r} is not an integer") from None
-    if value < 0:
-        raise ConfigError(f"SPHVAL_THREADS={text!r} is out of range; allowed an integer >= 0 "
-                          "(0 = all cores)")
-    return value
+    from .bounds import check  # the row `threads` of the bounds table
+
+    return int(check("threads", text, "SPHVAL_THREADS"))
 
 
 class PhaseClock:

@@ -76,8 +76,10 @@ def test_bad_backend_is_a_usage_error(tmp_path, monkeypatch):
 
 
 def test_bad_thread_count_exits_2(capsys):
-    assert main(["bench", "--threads", "-1"]) == 2
-    assert "threads" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # argparse, through the bounds table: status 2
+        main(["bench", "--threads", "-1"])
+    assert exc.value.code == 2
+    assert "--threads" in capsys.readouterr().err
 
 
 def test_bad_thread_environment_exit_2(monkeypatch, tmp_path, capsys):
