@@ -195,7 +195,7 @@ def cmd_scorecard(args) -> int:
     return run_scorecard(args.scorecard, args.results, _report_out(args.out), jobs=args.jobs,
                          scheduler=args.scheduler, dry_run=args.dry_run, against=args.against,
                          check=args.check, max_particles=args.max_particles,
-                         backend=args.backend, threads=args.threads)
+                         backend=args.backend, threads=args.threads, max_runs=args.max_runs)
 
 
 def _verdict_of(name: str, results):
@@ -286,9 +286,11 @@ def add_commands(subparsers) -> None:
     sc.add_argument("--dry-run", action="store_true", help="list the runs and the estimated cost")
     sc.add_argument("--against", metavar="OTHER",
                     help="compare cell by cell with another scorecard: a results folder, a "
-                         "report folder or a scorecard.csv")
+                         "report folder or a scorecard.csv of the same declared targets "
+                         "(checked before any run)")
     sc.add_argument("--check", action="store_true",
                     help="exit 1 when the [check] row (default: 'default') has a failing verdict")
     add_execution_options(sc)
     add_max_particles(sc)
+    add_max_runs(sc)
     sc.set_defaults(func=cmd_scorecard)

@@ -231,7 +231,9 @@ def test_rows_come_from_the_registries(monkeypatch, tmp_path, capsys):
             assert (f"{selector}={entry}" in names) == (entry != default)
     monkeypatch.setitem(models.WALL_PRESSURE, "halved",
                         models.Model("halved", "a new clamp", apply=lambda p: 0.5 * p))
-    toml = _write(tmp_path, "name = 'gen'\n[variants]\ngenerate = true\n" + TARGETS, "gen.toml")
+    # a polynomial gate without coefficients contradicts itself (refused): give it some
+    toml = _write(tmp_path, "name = 'gen'\n[variants]\ngenerate = true\n[variants.settings]\n"
+                  "'gate=polynomial' = { gate_coefficients = [1.0] }\n" + TARGETS, "gen.toml")
     sc = S.load_scorecard(toml)
     assert "wall_pressure=halved" in [v.name for v in sc.variants]
     assert main(["scorecard", str(toml), "--results", str(tmp_path / "r"), "--dry-run"]) == 0
