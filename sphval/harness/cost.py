@@ -1,7 +1,14 @@
 """What a run will cost before it runs: particles, steps and CPU time from measured rates.
 
 ``sphval sweep --dry-run`` prints these estimates, and the sweep orders its runs by them
-(longest first).
+(longest first). ``sphval bench`` projects a whole run's wall time from its measured ms per
+step with the same step model (:func:`projected_dt`, :func:`projected_rebuilds`).
+
+The rates are a table per backend and dimension, (particles, particle-steps/s of one
+thread): :data:`MEASURED_RATES` by default, any other table through ``estimate(cfg,
+rates=...)``; :func:`rate_table_from_bench` makes one from ``sphval bench --json`` rows, and
+``benchmarks/refresh_rates.py`` prints such a table (and the parallel efficiency) for pasting
+here after a change of speed.
 """
 
 from __future__ import annotations
@@ -12,11 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..solver.config import SimConfig
+from ..solver.config import ConfigError, SimConfig
 from ..solver.execution import Execution
-from ..solver.config import ConfigError
 from ..solver.geometry import DEFAULT_MAX_PARTICLES, estimate_particle_count
+from ..solver.sanity import stability_limits, water_depth
 from ..solver.simulation import kernel_for
+
+# backend -> {dim: ((particles, particle-steps/s of one thread), ...)}
+RateTable = dict[str, dict[int, tuple[tuple[float, float], ...]]]
 
 # numba backend, one thread, whole runs (rebuilds, sampling, output included), particle-steps
 # per CPU-second of the time loop, default scheme, measured on the 2-core reference VM.
@@ -46,7 +56,7 @@ NUMBA_PARALLEL_EFFICIENCY = 0.7
 # particle has ~4x the neighbours of 2D). Estimates interpolate log-log, clamped at the ends.
 #
 # "numba": the compiled backend, per thread (NUMBA_RATES_* above).
-MEASURED_RATES = {
+MEASURED_RATES: RateTable = {
     "numpy": {
         2: ((1.8e3, 1.0e6), (5.1e3, 0.83e6), (2.5e4, 0.5e6)),
         3: ((1.0e4, 0.42e6), (4.3e4, 0.18e6), (2.2e5, 0.06e6)),
@@ -61,22 +71,71 @@ PARALLEL_EFFICIENCY = NUMBA_PARALLEL_EFFICIENCY
 MEASURED_REACH = 3.0  # kernel support over dx of the measured runs (Wendland C2: 2 x 1.5)
 
 
-def nominal_rate(dim: int, n_particles: float, backend: str = "numba") -> float:
+def nominal_rate(dim: int, n_particles: float, backend: str = "numba",
+                 rates: RateTable | None = None) -> float:
     """Expected particle-steps/s of one thread for a run of ``n_particles`` in ``dim``
-    dimensions on ``backend``."""
-    table = MEASURED_RATES[backend][3 if dim == 3 else 2]
+    dimensions on ``backend``, from ``rates`` (default :data:`MEASURED_RATES`)."""
+    table = (MEASURED_RATES if rates is None else rates)[backend][3 if dim == 3 else 2]
     n = np.log([p for p, _ in table])
     r = np.log([q for _, q in table])
     return float(np.exp(np.interp(np.log(max(n_particles, 1.0)), n, r)))
 
 
 # ----------------------------------------------------------------------------- estimates
-def estimate_steps(cfg: SimConfig) -> int:
-    """Steps to t_end: fixed dt, or the acoustic limit with c + max|u| ~ 1.1 c."""
+# The mean over a dam break of its largest fluid speed max|u|, as a fraction of the Ritter
+# front speed 2 sqrt(g H). Fitted to whole runs (numba, default scheme c = 35 m/s, to the
+# presets' end; 2026-12-19): dry-bed-1 at dx = 0.01 and 0.005 m (to 0.25 s), lobovsky-2d at
+# 0.012 m (to 1.25 s) and column-3d at 0.04 m (to 1 s) took 3046, 6099, 12 946 and 3140
+# steps (the model at 0.6: 3057, 6114, 12 868, 3115) and rebuilt their pairs 246, 505, 1492
+# and 414 times (the model: 281, 561, 1430, 397): mean speeds of 0.53-0.63 of it. The
+# recorded finer runs (docs/results.md): dry-bed-1 at 1 mm 30 514 steps (the model 30 568),
+# column-3d at 0.01 m 12 817 (12 460: 3 % fewer; its splashes at the column are faster).
+MEAN_SPEED_FRACTION = 0.6
+
+
+def flow_speed(cfg: SimConfig) -> float:
+    """U = 2 sqrt(g H) [m/s], H the deepest initial water (:func:`~sphval.solver.sanity.
+    water_depth`): the Ritter front speed of a dam break (the flow speed of
+    :func:`~sphval.solver.sanity.fixed_dt_problem`)."""
+    return 2.0 * math.sqrt(cfg.gravity * water_depth(cfg))
+
+
+def run_speed(cfg: SimConfig) -> float:
+    """The largest fluid speed max|u| averaged over a run: :data:`MEAN_SPEED_FRACTION` x
+    :func:`flow_speed`. It sets both the mean acoustic time step and how often the pairs
+    are rebuilt."""
+    return MEAN_SPEED_FRACTION * flow_speed(cfg)
+
+
+def projected_dt(cfg: SimConfig) -> float:
+    """The mean time step of a whole run: a fixed dt as given, else the smallest stability
+    limit at max|u| = :func:`run_speed` and max|a| = g (no turbulence).
+
+    In a dam break the acoustic limit cfl h / (c + max|u|) sets dt. At the start the water is
+    at rest (max|u| ~ 0), so the first steps are longer than the mean: the first 100 steps of
+    dry-bed-1 at 1 mm take dt = cfl h / c, which would count 29 167 steps to 0.25 s where the
+    run takes 30 514; this gives 30 568 (:data:`MEAN_SPEED_FRACTION`)."""
     if cfg.timestep == "fixed":
-        return int(math.ceil(cfg.t_end / cfg.dt))
-    dt = cfg.cfl * cfg.h / (cfg.sound_speed * 1.1)
-    return int(math.ceil(cfg.t_end / dt))
+        return float(cfg.dt)
+    return min(stability_limits(cfg, run_speed(cfg), cfg.gravity, 0.0).values())
+
+
+def estimate_steps(cfg: SimConfig, t_end: float | None = None) -> int:
+    """Steps to ``t_end`` (default ``cfg.t_end``) at :func:`projected_dt`."""
+    t_end = cfg.t_end if t_end is None else t_end
+    return int(math.ceil(t_end / projected_dt(cfg)))
+
+
+def projected_rebuilds(cfg: SimConfig, t_end: float | None = None) -> int:
+    """Neighbour rebuilds to ``t_end``: the pairs are rebuilt each time the fastest
+    particle has moved skin/2 (:mod:`sphval.solver.neighbours`), so about t_end x
+    :func:`run_speed` / (skin h / 2) of them; at most one a step."""
+    t_end = cfg.t_end if t_end is None else t_end
+    steps = estimate_steps(cfg, t_end)
+    half_skin = 0.5 * cfg.skin * cfg.h
+    if half_skin <= 0.0:
+        return steps
+    return min(int(math.ceil(t_end * run_speed(cfg) / half_skin)), steps)
 
 
 def estimate_particles(cfg: SimConfig) -> tuple[int, int]:
@@ -110,6 +169,8 @@ class Estimate:
     reach: float = MEASURED_REACH  # kernel support radius over dx
     backend: str = "numba"
     threads: int = 1
+    rates: RateTable | None = None  # the rate table (None: MEASURED_RATES)
+    parallel_efficiency: float = PARALLEL_EFFICIENCY
 
     @property
     def particle_steps(self) -> float:
@@ -122,17 +183,54 @@ class Estimate:
     @property
     def rate(self) -> float:
         """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)
-        and, for numba on several threads, by threads x PARALLEL_EFFICIENCY."""
-        one = nominal_rate(self.dim, self.n_fluid + self.n_wall, self.backend) \
+        and, for numba on several threads, by threads x ``parallel_efficiency``."""
+        one = nominal_rate(self.dim, self.n_fluid + self.n_wall, self.backend, self.rates) \
             * (MEASURED_REACH / self.reach) ** self.dim
         if self.backend == "numba" and self.threads > 1:
-            return one * self.threads * PARALLEL_EFFICIENCY
+            return one * self.threads * self.parallel_efficiency
         return one
 
 
-def estimate(cfg: SimConfig, execution: Execution | None = None) -> Estimate:
+def estimate(cfg: SimConfig, execution: Execution | None = None,
+             rates: RateTable | None = None,
+             parallel_efficiency: float | None = None) -> Estimate:
+    """The cost of ``cfg`` on ``execution`` at the rates of ``rates`` (default
+    :data:`MEASURED_RATES`, :data:`PARALLEL_EFFICIENCY`)."""
     execution = execution or Execution.from_env()
     nf, nw = estimate_particles(cfg)
     reach = kernel_for(cfg).support * cfg.h_over_dx
     return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach, execution.backend,
-                    execution.n_threads)
+                    execution.n_threads, rates,
+                    PARALLEL_EFFICIENCY if parallel_efficiency is None else parallel_efficiency)
+
+
+# ----------------------------------------------------------------------------- refresh
+# whole runs (pair rebuilds as a run needs them, sampling, output) over `sphval bench`'s
+# steps near t = 0 (rarely a rebuild): column-3d 0.01 m, the whole yeh-petroff-3d run 0.36 M
+# per CPU-second against bench's 0.47 M on one thread (0.77); docs/results.md "Cost"
+WHOLE_RUN_FACTOR = 0.75
+
+
+def rate_table_from_bench(rows: list[dict],
+                          whole_run_factor: float = WHOLE_RUN_FACTOR) -> tuple[RateTable, float | None]:
+    """(rate table, parallel efficiency) from ``sphval bench --json`` rows.
+
+    A table entry is (particles, particle-steps per CPU-second x ``whole_run_factor``) of a
+    one-thread row, per backend and dimension, sorted by particles (the median where rows
+    repeat a size). The efficiency is the median over numba rows on T > 1 threads of their
+    rate / (T x the one-thread rate of the same case and size); None without such rows."""
+    samples: dict[tuple[str, int, int], list[float]] = {}
+    for r in rows:
+        if r["threads"] == 1:
+            key = (r["backend"], 3 if r["dim"] == 3 else 2, int(r["n_particles"]))
+            samples.setdefault(key, []).append(r["particle_steps_per_cpu_s"] * whole_run_factor)
+    table: RateTable = {}
+    for (backend, dim, n), values in sorted(samples.items()):
+        table.setdefault(backend, {}).setdefault(dim, ())
+        table[backend][dim] += ((float(n), float(np.median(values))),)
+    one = {(r["case"], r["dx"]): r["particle_steps_per_s"] for r in rows
+           if r["backend"] == "numba" and r["threads"] == 1}
+    ratios = [r["particle_steps_per_s"] / (r["threads"] * one[(r["case"], r["dx"])])
+              for r in rows if r["backend"] == "numba" and r["threads"] > 1
+              and one.get((r["case"], r["dx"]))]
+    return table, (float(np.median(ratios)) if ratios else None)
