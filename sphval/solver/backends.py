@@ -20,7 +20,7 @@ from .config import ConfigError, SimConfig
 from .execution import Execution, PhaseClock
 from .models import NUMBA_MODELS, REGISTRIES, numba_implements  # noqa: F401 (re-exported)
 from .neighbours import build_pairs, needs_rebuild
-from .rhs import compute_rates, density_rate
+from .rhs import compute_rates, density_rate, staggered_rates
 
 # NUMBA_MODELS (defined beside the registries in sphval.solver.models, which generates
 # docs/models.md from it) is the single list of the model entries the Numba backend
@@ -82,6 +82,14 @@ class NumpyBackend:
         out = density_rate(self.cfg, rates, velocity, self.mass, self.nf)
         self.clock.add("density", t)
         return out
+
+    def staggered_rates(self, pairs, position, velocity, density, dt):
+        """:func:`sphval.solver.rhs.staggered_rates`: ``density`` advanced in place."""
+        t = time.perf_counter()
+        rates = staggered_rates(self.cfg, self.kernel, pairs, position, velocity, density,
+                                self.mass, self.nf, self.walls, dt)
+        self.clock.add("rates", t)
+        return rates
 
     def remove_gate(self, mass, walls) -> None:
         """The gate was cut from the arrays: the particles that remain are all fixed."""

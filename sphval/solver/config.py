@@ -41,10 +41,10 @@ class SimConfig:
     downstream_depth: float = _f(0.0, "H2: water depth downstream of the gate [m] (0 = dry bed)", unit="m", lo=0.0, hi=100.0)
     tank_height: float = _f(0.4, "height of the dummy-particle side walls [m] (mirror planes are unbounded)", unit="m", lo=0.0, hi=100.0, lo_open=True)
     tank_width: float = _f(0.6, "3D only: inner width of the tank [m]", unit="m", lo=0.0, hi=100.0, lo_open=True, only_dim=3)
-    obstacle_x0: float = _f(0.0, "3D only: upstream face of a square column [m] (x0 = x1 = 0: no column)", unit="m")
-    obstacle_x1: float = _f(0.0, "3D only: downstream face of the column [m]", unit="m")
-    obstacle_y0: float = _f(0.0, "3D only: side face of the column nearer y = 0 [m]", unit="m")
-    obstacle_y1: float = _f(0.0, "3D only: other side face of the column [m]", unit="m")
+    obstacle_x0: float = _f(0.0, "3D only: upstream face of a square column [m] (x0 = x1 = 0: no column)", unit="m", lo=0.0, hi=100.0)
+    obstacle_x1: float = _f(0.0, "3D only: downstream face of the column [m]", unit="m", lo=0.0, hi=100.0)
+    obstacle_y0: float = _f(0.0, "3D only: side face of the column nearer y = 0 [m]", unit="m", lo=0.0, hi=100.0)
+    obstacle_y1: float = _f(0.0, "3D only: other side face of the column [m]", unit="m", lo=0.0, hi=100.0)
     obstacle_height: float = _f(0.0, "3D only: height of the obstacle's top face [m] (0 = as tall as the tank walls: a column)", unit="m", lo=0.0, hi=100.0)
 
     # --- discretisation -----------------------------------------------------------------
@@ -88,6 +88,7 @@ class SimConfig:
     integrator: str = _f("leapfrog", "time integrator (kick-drift-kick leapfrog, one force evaluation per step)", one_of=("leapfrog",))
     timestep: str = _f("adaptive", "'adaptive' (CFL, force and viscous limits) or 'fixed'")
     dt: float = _f(5.0e-6, "time step when timestep = 'fixed' [s] (paper: 5e-6 in 2D at dx = 1 mm, 2e-5 in 3D at 0.01 m; the 'paper' scheme scales it with dx)", unit="s", lo=0.0, hi=1.0, lo_open=True)
+    integrator: str = _f("leapfrog", "time integrator (see `sphval list`): 'leapfrog' (three neighbour passes a step) or 'staggered' (two: the density and strain rates in one pass at x^{n+1})")
     cfl: float = _f(0.2, "acoustic CFL number: dt <= cfl h / (c + max|u|)", lo=0.0, hi=1.0, lo_open=True)
     force_cfl: float = _f(0.25, "force limit: dt <= force_cfl sqrt(h / max|a|)", lo=0.0, hi=1.0, lo_open=True)
     viscous_cfl: float = _f(0.125, "viscous limit: dt <= viscous_cfl h^2 / (nu + max nu_t)", lo=0.0, hi=1.0, lo_open=True)
@@ -98,13 +99,13 @@ class SimConfig:
 
     # --- output and diagnostics ---------------------------------------------------------
     sample_interval: float = _f(0.0025, "time between diagnostic samples [s]", unit="s", lo=0.0, hi=1e4, lo_open=True)
-    snapshot_times: tuple = _f((), "times [s] at which particle snapshots are written", unit="s")
+    snapshot_times: tuple = _f((), "times [s] at which particle snapshots are written", unit="s", lo=0.0, hi=1e4)
     front_estimator: str = _f("main_body", "default surge-front estimator (see `sphval list`)")
-    front_min_neighbours: int = _f(4, "main_body estimator: fluid neighbours a front particle must have", lo=0)
+    front_min_neighbours: int = _f(4, "main_body estimator: fluid neighbours a front particle must have", lo=0, hi=100_000)
     density_error_limit: float = _f(0.1, "stop the run when max |rho/rho0 - 1| exceeds this", lo=0.0, hi=10.0, lo_open=True)
-    probe_x: float = _f(-1.0, "velocity probe position x [m] (negative: no probe)", unit="m")
-    probe_y: float = _f(0.0, "velocity probe position y [m] (3D: across the tank; 2D: height)", unit="m")
-    probe_z: float = _f(0.0, "3D only: velocity probe height [m]", unit="m")
+    probe_x: float = _f(-1.0, "velocity probe position x [m] (negative: no probe)", unit="m", lo=-100.0, hi=100.0)
+    probe_y: float = _f(0.0, "velocity probe position y [m] (3D: across the tank; 2D: height)", unit="m", lo=-100.0, hi=100.0)
+    probe_z: float = _f(0.0, "3D only: velocity probe height [m]", unit="m", lo=-100.0, hi=100.0)
     pressure_probes: str = _f("", "pressure probes 'NAME:x:z,...' (2D) or 'NAME:x:y:z,...' (3D) [m], written to probes.csv (see sphval.solver.probes)", unit="m")
     level_probes: str = _f("", "water-level gauges 'x1,x2,...' (2D) or 'x:y,...' (3D) [m], written to probes.csv", unit="m")
     probe_rate: float = _f(2000.0, "sampling rate of probes.csv [Hz] (values linearly interpolated between the steps bracketing each sample time)", unit="Hz", lo=0.0, hi=1e7, lo_open=True)
@@ -233,6 +234,9 @@ def check_fields(cfg: SimConfig) -> None:
         if "lo" in meta:
             for v in (value if isinstance(value, tuple) else (value,)):
                 _check_range(name, v, meta)
+    from .limits import check_derived  # the limits that depend on other fields
+
+    check_derived(cfg)
 
 
 def check_flow_mach(cfg: SimConfig) -> None:
@@ -268,10 +272,10 @@ def check_consistency(cfg: SimConfig) -> None:
         raise ConfigError(f"probe_x={cfg.probe_x} is outside the tank; allowed [0, {cfg.tank_length}]")
     for t in cfg.snapshot_times:
         _check_range("snapshot_times", t, {"lo": 0.0, "hi": cfg.t_end})
+    check_flow_mach(cfg)
     if cfg.column_width > cfg.tank_length:
         raise ConfigError(f"column_width={cfg.column_width} exceeds tank_length={cfg.tank_length}")
     smallest = min([cfg.column_width, cfg.column_height]
-    check_flow_mach(cfg)
                    + ([cfg.downstream_depth] if cfg.downstream_depth > 0 else [])
                    + ([cfg.tank_width] if cfg.dim == 3 else []))
     if smallest / cfg.dx < 4.0 - 1e-9:

@@ -28,6 +28,7 @@ from .equations import (
     hydrostatic_density_diffusion_pair,
     scatter_symmetric,
 )
+from .integrators import LEAPFROG, STAGGERED
 from .kernels import KERNELS, make_kernel
 from .turbulence import (
     eddy_viscosity,
@@ -245,6 +246,17 @@ SOUND_SPEEDS = _registry(
 )
 
 
+# --- time integrator (sphval.solver.integrators): extra = the step's two hooks ----------------------
+INTEGRATORS = _registry(
+    Model("leapfrog", "kick-drift-kick, the density advanced like a position on the last force "
+          "pass's geometry: three neighbour passes a step (density, strain, force; default)",
+          paper="open", extra=LEAPFROG, compiled=0),
+    Model("staggered", "kick-drift-kick with the density rate and the strain rate in one pass at "
+          "x^{n+1}, then the forces: two neighbour passes a step (walls whose state needs no "
+          "fluid sums only)", paper="open", extra=STAGGERED, compiled=1),
+)
+
+
 # --- time step -----------------------------------------------------------------------------------
 TIMESTEPS = _registry(
     Model("adaptive", "CFL, force and viscous limits (default)",
@@ -277,6 +289,7 @@ REGISTRIES: dict[str, tuple[str, dict[str, Model]]] = {
     "gate": ("gate (release of the column)", GATES),
     "sound_speed_model": ("sound speed", SOUND_SPEEDS),
     "timestep": ("time step", TIMESTEPS),
+    "integrator": ("time integrator", INTEGRATORS),
 }
 # Which entries the Numba backend (sphval.solver.fast) implements: those with a ``compiled``
 # code, plus the selectors it takes whole from the shared Python code (the gate's motion, the

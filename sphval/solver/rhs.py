@@ -79,15 +79,20 @@ def wall_pass(cfg: SimConfig, walls: WallContext | None, kernel, pg: PairGeometr
 
 
 def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, mass,
-                  n_fluid: int, walls: WallContext | None = None) -> Rates:
+                  n_fluid: int, walls: WallContext | None = None,
+                  geometry: PairGeometry | None = None,
+                  turbulence_density=None) -> Rates:
     """Evaluate the momentum equation (14) with EOS (15) for all particles.
 
     ``walls``: what the wall model needs beyond the state (built once per run by
-    :func:`sphval.solver.simulation.wall_context`; the ``continuity`` model needs none)."""
+    :func:`sphval.solver.simulation.wall_context`; the ``continuity`` model needs none).
+    ``geometry``: the pair geometry of ``position`` when the caller has it.
+    ``turbulence_density``: the density the strain rate's volumes m/rho and R/rho use, where
+    it is not ``density``'s wall state (the staggered step: :func:`staggered_rates`)."""
     dim = cfg.dim
     n = position.shape[1]
     h = cfg.h
-    pg = pair_geometry(pairs.i, pairs.j, position, kernel, h)
+    pg = pair_geometry(pairs.i, pairs.j, position, kernel, h) if geometry is None else geometry
     wall = wall_pass(cfg, walls, kernel, pg, velocity, density, n_fluid)
     pressure, density = wall.pressure, wall.density
     uij = [wall.velocity[d][pg.i] - wall.velocity[d][pg.j] for d in range(dim)]
@@ -102,9 +107,31 @@ def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, ma
     pair_acc = [radial * pg.rij[d] + visc * uij[d] for d in range(dim)]
 
     # --- Reynolds stress, eq. (13), from the closure (5)-(6) ---------------------------
-    pair_acc, nu_t_max = TURBULENCE[cfg.turbulence].apply(pg, uij, pair_acc, density, mass, n,  # type: ignore[misc]  # every entry of this registry has apply
+    rho_turb = density if turbulence_density is None else turbulence_density
+    pair_acc, nu_t_max = TURBULENCE[cfg.turbulence].apply(pg, uij, pair_acc, rho_turb, mass, n,  # type: ignore[misc]  # every entry of this registry has apply
                                                           n_fluid, cfg)
 
     acceleration = [scatter_antisymmetric(pg, masses, pair_acc[d], n) for d in range(dim)]
     acceleration[-1] -= cfg.gravity
     return Rates(acceleration, pressure, nu_t_max, pg, density.copy(), wall.velocity)
+
+
+def staggered_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, mass,
+                    n_fluid: int, walls: WallContext | None, dt: float) -> Rates:
+    """The two passes of the staggered step (:mod:`sphval.solver.integrators`), both at the
+    new positions x^{n+1}:
+
+    1. d rho/dt = eq. (10) at (x^{n+1}, U^{n+1/2}) [+ density diffusion at rho^n], and the
+       strain rate of the closure (5)-(6) from the same pairs with volumes m/rho^n;
+       ``density`` (rho^n, every row) is advanced in place to rho^{n+1} = rho^n + dt d rho/dt;
+    2. eqs. (11)-(14) at (x^{n+1}, rho^{n+1}, U^{n+1/2}), the Reynolds stress R/rho^n of
+       pass 1.
+
+    The wall state of pass 1 is the wall model's at rho^n (the integrator admits only wall
+    models whose wall state needs no sums over the fluid, so the velocity is the state's)."""
+    pg = pair_geometry(pairs.i, pairs.j, position, kernel, cfg.h)
+    before = wall_pass(cfg, walls, kernel, pg, velocity, density, n_fluid)
+    first = Rates([], before.pressure, 0.0, pg, before.density.copy(), before.velocity)
+    density += dt * density_rate(cfg, first, velocity, mass, n_fluid)
+    return compute_rates(cfg, kernel, pairs, position, velocity, density, mass, n_fluid, walls,
+                         geometry=pg, turbulence_density=first.density)

@@ -150,6 +150,10 @@ def validate(cfg: SimConfig) -> SimConfig:
     check_fields(cfg)
     check_probes(cfg)  # the probe lists parse and every point lies in the tank
     check_consistency(cfg)
+    wall_needs_sums = REGISTRIES["wall_model"][1][cfg.wall_model].compiled == 1
+    problem = REGISTRIES["integrator"][1][cfg.integrator].extra.cannot_honour(cfg, wall_needs_sums)
+    if problem:  # a setting the selected integrator cannot run (sphval.solver.integrators)
+        raise ConfigError(problem)
     check_geometry(cfg)  # every position against the whole geometry (sphval.solver.checks)
     return cfg
 

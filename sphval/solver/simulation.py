@@ -50,6 +50,7 @@ from .diagnostics import sample
 from .execution import Execution
 from .geometry import GATE, initial_state, tank_geometry
 from .kernels import make_kernel
+from .models import INTEGRATORS
 from .probes import ProbeSampler
 from .sanity import SanityMonitor, stability_limits, state_maxima
 from .walls import (
@@ -196,6 +197,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                                             resume.mass, resume.kind)
         gate_removed_at = resume.gate_removed_at
     backend = make_backend(cfg, kernel, mass, nf, execution, walls=walls, n_fixed=n_fixed)
+    integrator = INTEGRATORS[cfg.integrator].extra  # the step's hooks (sphval.solver.integrators)
     if resume is None:
         pairs = backend.build_pairs(state.position)
         rates = backend.compute_rates(pairs, state.position, state.velocity, state.density)
@@ -263,7 +265,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                 # motion across it (x: the gate does not move in x, so 0)
                 for d in range(1, cfg.dim):
                     vel[d][gate] = rates.velocity[d][gate]
-        rho += dt * backend.density_rate(rates, vel)
+        integrator.density_before_drift(backend, rates, vel, rho, dt)
         for d in range(cfg.dim):  # drift
             pos[d][:nf] += dt * vel[d][:nf]
         reflections += reflect_tank(pos, vel, nf, geom)
@@ -291,7 +293,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         keep = (checkpoints is not None and dt_limit != "output"
                 and checkpoints.due(state.step + 1))
         pass_in = (vel.copy(), rho.copy()) if keep else None  # a checkpoint redoes this pass
-        rates = backend.compute_rates(pairs, pos, vel, rho)
+        rates = integrator.rates_after_drift(backend, pairs, pos, vel, rho, dt)
         rho[nf:] = rates.density[nf:]
         for d in range(cfg.dim):  # second kick
             vel[d][:nf] += half * rates.acceleration[d][:nf]
@@ -361,7 +363,8 @@ def _resume_pass(resume: LoopState, backend):
     pairs = backend.build_pairs(resume.position_at_build)
     pairs.n_builds = resume.n_builds
     vel, rho = resume.pass_velocity, resume.pass_density
-    rates = backend.compute_rates(pairs, end.position, vel, rho)
+    integrator = INTEGRATORS[backend.cfg.integrator].extra
+    rates = integrator.rates_after_drift(backend, pairs, end.position, vel, rho, resume.dt)
     vel[...] = end.velocity
     rho[...] = end.density
     same = (np.array_equal(np.asarray(rates.acceleration), resume.acceleration, equal_nan=True)

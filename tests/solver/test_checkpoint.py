@@ -27,6 +27,9 @@ CONFIGS = {
     # the default scheme (Smagorinsky, delta-SPH, dynamic walls), probes, a wall sensor
     "default": dict(dx=0.02, t_end=0.04, sample_interval=0.005, **PROBES),
     # a free-slip gate that is cut from the run at t = 0.03 s, Adami walls, no turbulence
+    # the staggered integrator: its last pass also advanced the density (two passes a step)
+    "staggered": dict(dx=0.02, t_end=0.04, sample_interval=0.005, integrator="staggered",
+                      **PROBES),
     "gate": dict(dx=0.02, t_end=0.04, sample_interval=0.005, column_height=0.1,
                  gate="constant-speed", gate_speed=5.0, wall_model="adami",
                  turbulence="none", **PROBES),

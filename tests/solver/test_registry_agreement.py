@@ -4,7 +4,8 @@ The entries are read from :data:`sphval.solver.models.REGISTRIES`, not listed he
 entry is tested the moment it is registered. A physics entry (kernel, density diffusion,
 artificial viscosity, turbulence, k closure, wall model, wall-pressure clamp) is held to
 one rate evaluation from a perturbed state where every term is non-zero, in 2D and in 3D
-with the column; an integrator entry (gate, time step) to a short run on both backends.
+with the column; an entry of how a run steps (gate, time step, sound speed, the time
+integrator) to a short run on both backends (the time integrator's in 3D too).
 Every entry must run compiled: a registry entry without a ``compiled`` code fails here.
 """
 
@@ -25,11 +26,13 @@ ACTIVE = {
 }
 # each entry switches its own term on; the k closures act only through the Smagorinsky term
 REQUIRES = {"k_closure": {"turbulence": "smagorinsky"}}
+# the selectors held to a short run rather than one rate evaluation: how a run steps
+RUN_LEVEL = (*SHARED_WITH_NUMBA, "integrator")
 
 
 def _entries(kind):
     for field, (_, registry) in REGISTRIES.items():
-        if (field in SHARED_WITH_NUMBA) == (kind == "integrator"):
+        if (field in RUN_LEVEL) == (kind == "integrator"):
             for name in registry:
                 yield pytest.param(field, name, id=f"{field}={name}")
 
@@ -60,3 +63,12 @@ def test_every_integrator_entry_agrees_over_a_short_run(field, name):
     fast = _run("dry-bed-1", overrides, Execution("numba", 2), 40)
     assert fast.execution["backend"] == "numba"
     assert_round_off_agreement(ref, fast, 40)
+
+
+@pytest.mark.parametrize("name", list(REGISTRIES["integrator"][1]))
+def test_every_time_integrator_agrees_over_a_short_3d_run(name):
+    overrides = {"integrator": name, "dx": 0.05}
+    ref = _run("column-3d", overrides, Execution("numpy"), 20)
+    fast = _run("column-3d", overrides, Execution("numba", 2), 20)
+    assert fast.execution["backend"] == "numba" and ref.config.integrator == name
+    assert_round_off_agreement(ref, fast, 20)

@@ -229,6 +229,63 @@ class NumbaBackend:
         return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho,
                          pairs.F_generation, velocity)
 
+    def staggered_rates(self, pairs: NeighbourList, position, velocity, density,
+                        dt: float) -> FastRates:
+        """The staggered step's two passes (:func:`sphval.solver.rhs.staggered_rates`):
+        :func:`.rates.density_strain_pass` at (x^{n+1}, U^{n+1/2}, rho^n) - the density rate
+        and the strain rate over one walk of the rows - advances ``density`` in place to
+        rho^{n+1}; then :func:`.rates.force_pass` at rho^{n+1} on the compacted rows."""
+        cfg, nf = self.cfg, self.nf
+        dim, n = position.shape
+        t = time.perf_counter()
+        pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
+        # the wall state at rho^n (the integrator admits only wall models that need no
+        # fluid sums: their velocity is the state's)
+        _, rho_w, vel_w = self.wall_state(pairs, position, velocity, density, pressure)
+        order = pairs.order
+        X = np.empty((dim, n))
+        U = np.empty((dim, n))
+        rho = np.empty(n)
+        R.gather_vector(np.ascontiguousarray(position), order, X)
+        R.gather_vector(np.ascontiguousarray(vel_w), order, U)
+        R.gather_scalar(np.ascontiguousarray(rho_w), order, rho)
+        mass = self._mass_of(pairs)
+        volume = mass / rho  # m/rho^n, internal order: delta-SPH's and the strain rate's
+        uniform_volume = bool(np.all(volume == volume[0]))
+        F, nbr_in, len_in = pairs.support_buffers()
+        full_len, full_nbr = pairs.full_rows()
+        pairs.F_generation += 1
+        Rr = np.zeros((self.ncomp, n)) if self.use_turb else np.zeros((1, 1))
+        nu_t = np.zeros(n)
+        drho = np.empty(n)  # written in the original order by the pass
+        t = self.clock.add("per-particle", t)
+        R.density_strain_pass(pairs.row_start, full_len, full_nbr, X, U, rho, mass, volume,
+                              self.uniform_mass, uniform_volume, nf, self.kid, self.kc,
+                              self.reach2, self.dd_code, self.dd_args, cfg.cs, cfg.h, cfg.ci,
+                              self.k_width, self.use_turb, order, drho, Rr, nu_t, F, nbr_in,
+                              len_in, self.dim_tag, *self._schedule(pairs))
+        nu_t_max = float(nu_t[:nf].max(initial=0.0)) if self.use_turb else 0.0
+        t = self.clock.add("density+strain", t)
+        density += dt * drho
+        # the force pass at rho^{n+1}
+        pressure = pressure_from_density(density, cfg.rho0, cfg.sound_speed)  # eq. (15)
+        pressure, dens, vel = self.wall_state(pairs, position, velocity, density, pressure)
+        pressure[nf:] = self.wall_clamp(pressure[nf:])  # type: ignore[misc]  # every clamp entry has apply
+        p_over_rho2 = pressure / (dens * dens)
+        rho = np.empty(n)
+        pr2 = np.empty(n)
+        R.gather_scalar(np.ascontiguousarray(dens), order, rho)
+        R.gather_scalar(p_over_rho2, order, pr2)
+        acc = np.empty((dim, n))
+        t = self.clock.add("per-particle", t)
+        R.force_pass(pairs.row_start, len_in, nbr_in, X, U, rho, pr2, mass, self.uniform_mass,
+                     nf, self.kid, self.kc, self.reach2, cfg.viscosity, cfg.h, self.av_code,
+                     cfg.av_alpha, cfg.sound_speed, self.use_turb, Rr, cfg.gravity, order, acc,
+                     F, nbr_in, len_in, True, False, self.dim_tag, *self._schedule(pairs))
+        self.clock.add("force", t)
+        return FastRates(list(acc), pressure, nu_t_max, None, dens.copy(), pairs, X, rho,
+                         pairs.F_generation, vel)
+
     def density_rate(self, rates: FastRates, velocity) -> np.ndarray:
         """eq. (10) [+ delta-SPH] on the geometry and density of ``rates``' pass."""
         t = time.perf_counter()
@@ -321,6 +378,7 @@ def warm_up(dim: int = 2) -> float:
     vel = np.zeros_like(init.position)
     rates = b.compute_rates(pairs, init.position, vel, init.density)
     b.density_rate(rates, vel)
+    b.staggered_rates(pairs, init.position, vel, init.density.copy(), 1e-6)  # its fused pass
     nw = init.position.shape[1] - init.n_fluid  # the wall models' sums (adami, a free-slip gate)
     W.wall_sums(pairs.row_start, pairs.nbr, pairs.order, np.ascontiguousarray(init.position),
                 np.ascontiguousarray(vel), np.ascontiguousarray(init.density),

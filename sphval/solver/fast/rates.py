@@ -52,86 +52,23 @@ uniform mass or volume after summing (``PairWeights``); these loops do the same
 
 from __future__ import annotations
 
-from math import sqrt
-
 from numba import njit, prange
 
-from .kernels import kernel_f
 from .schedule import next_chunk
+from .slots import (
+    continuity_row,
+    continuity_slot,
+    row_origin,
+    strain_closure,
+    strain_slot,
+    visit_slot,
+)
 from .terms import (
     artificial_viscosity_pair,
-    continuity_pair,
-    density_diffusion_term,
-    double_contraction_2d,
-    double_contraction_3d,
-    eddy_viscosity,
     laminar_viscosity_pair,
     pressure_pair,
-    reynolds_stress_component,
     reynolds_stress_pair,
-    strain_pair_diagonal,
-    strain_pair_off_diagonal,
-    yoshizawa_k,
 )
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def pair_offset(X, xa0, xa1, xa2, b, dim):
-    """r_ab = r_a - r_b (components, 0 for z in 2D) and |r_ab|^2, summed in the order of
-    :func:`sphval.solver.equations.pair_geometry`."""
-    r0 = xa0 - X[0, b]
-    r1 = xa1 - X[1, b]
-    rr = r0 * r0
-    rr = rr + r1 * r1
-    r2c = 0.0
-    if dim == 3:
-        r2c = xa2 - X[2, b]
-        rr = rr + r2c * r2c
-    return r0, r1, r2c, rr
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def row_origin(X, U, a, dim):
-    """Position and velocity components of particle a (z components 0 in 2D)."""
-    xa2 = X[2, a] if dim == 3 else 0.0
-    ua2 = U[2, a] if dim == 3 else 0.0
-    return X[0, a], X[1, a], xa2, U[0, a], U[1, a], ua2
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def keep_slot(nbr_in, F_pairs, k, b, F):
-    """Append in-support neighbour b and its F_ab at slot k of the compacted row; the next
-    slot."""
-    nbr_in[k] = b
-    F_pairs[k] = F
-    return k + 1
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F):
-    """Neighbour b of slot m, r_ab, |r_ab|^2, F_ab and whether the pair is inside the
-    support (r^2 < reach^2, the reference's test in ``pair_geometry``). With ``have_F`` the
-    row is the compacted in-support list of this geometry and F is read from ``F_pairs``;
-    else F is evaluated (eq. (8))."""
-    b = nbr[m]
-    r0, r1, r2c, rr = pair_offset(X, xa0, xa1, xa2, b, dim)
-    if have_F:
-        return b, r0, r1, r2c, rr, F_pairs[m], True
-    if rr >= reach2:
-        return b, r0, r1, r2c, rr, 0.0, False
-    return b, r0, r1, r2c, rr, kernel_f(kid, kc, sqrt(rr)), True
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def visit_slot(X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, have_F, store_F,
-               nbr_in, k):
-    """:func:`slot_geometry` of slot m, and the compacted row's next free slot: an
-    in-support pair is appended there when this pass stores the geometry (``store_F``)."""
-    b, r0, r1, r2c, rr, F, inside = slot_geometry(X, xa0, xa1, xa2, nbr, m, dim, kid, kc,
-                                                  reach2, F_pairs, have_F)
-    if inside and store_F:
-        k = keep_slot(nbr_in, F_pairs, k, b, F)
-    return b, r0, r1, r2c, rr, F, inside, k
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -145,7 +82,6 @@ def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass,
     dim = len(dim_tag)  # a compile-time constant (module docstring)
     m0 = mass[0]
     use_delta = dd_code != 0
-    delta, sound, h, rho0, g = dd_args
     # one parallel region; its workers take chunks of rows from ``counter`` (module
     # docstring: chunks)
     counter[0] = 0
@@ -166,25 +102,10 @@ def density_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass,
                         nbr_in, k)
                     if not inside:
                         continue  # a skin slot: outside the support, the reference drops it
-                    dot = (ua0 - U[0, b]) * r0
-                    dot = dot + (ua1 - U[1, b]) * r1
-                    if dim == 3:
-                        dot = dot + (ua2 - U[2, b]) * r2c
-                    q = continuity_pair(dot, F)
-                    if use_delta:
-                        mq = (m0 if uniform_mass else mass[b]) * q
-                        if fluid_a and b < n_fluid:
-                            r_up = r2c if dim == 3 else r1  # (r_a - r_b) upwards
-                            psi = density_diffusion_term(dd_code, rho_a, rho[b], r_up, delta,
-                                                         sound, h, rho0, g, rr, F)
-                            s += mq + volume[b] * psi
-                        else:
-                            s += mq
-                    elif uniform_mass:
-                        s += q
-                    else:
-                        s += mass[b] * q
-                out[order[a]] = m0 * s if (uniform_mass and not use_delta) else s
+                    s = continuity_slot(s, U, ua0, ua1, ua2, b, r0, r1, r2c, rr, F, dim,
+                                        use_delta, fluid_a, n_fluid, uniform_mass, m0, mass,
+                                        rho_a, rho, volume, dd_code, dd_args)
+                out[order[a]] = continuity_row(s, uniform_mass, use_delta, m0)
                 if store_F:
                     len_in[a] = k - start
             c = next_chunk(counter)
@@ -196,8 +117,9 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
                 store_F, dim_tag, bounds, counter, n_workers):
     """Strain rate S_kl = -sum_b V_b (U_ab)_(k (r_ab)_l) F at every fluid particle, then
     nu_t = (Cs h)^2 sqrt(2 S:S) (eq. (6)), k = C_I Delta^2 2 S:S (Yoshizawa; Delta =
-    ``k_width``, the k closure's filter width), R = 2 nu_t S - 2/3 k I (eq. (5)), stored as R/rho (components (0,0), (0,1), [(0,2)], (1,1), [(1,2), (2,2)]).
-    Wall rows are left as they are (zero: R is carried by fluid particles only)."""
+    ``k_width``, the k closure's filter width), R = 2 nu_t S - 2/3 k I (eq. (5)), stored as
+    R/rho (components (0,0), (0,1), [(0,2)], (1,1), [(1,2), (2,2)]). Wall rows are left as
+    they are (zero: R is carried by fluid particles only)."""
     dim = len(dim_tag)  # a compile-time constant (module docstring)
     v0 = volume[0]
     # one parallel region; its workers take chunks of rows from ``counter`` (module
@@ -209,22 +131,17 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
         while c < n_chunks:
             for a in range(bounds[c], bounds[c + 1]):
                 if a >= n_fluid:
-                    if store_F and not have_F:  # the in-support lists and F of the wall rows (no strain)
+                    if store_F and not have_F:  # the in-support lists and F of a wall row
                         xa2 = X[2, a] if dim == 3 else 0.0
                         start = row_start[a]
                         k = start
                         for m in range(start, start + row_len[a]):
-                            k = visit_slot(X, X[0, a], X[1, a], xa2, nbr, m, dim, kid, kc, reach2,
-                                           F_pairs, False, True, nbr_in, k)[7]
+                            k = visit_slot(X, X[0, a], X[1, a], xa2, nbr, m, dim, kid, kc,
+                                           reach2, F_pairs, False, True, nbr_in, k)[7]
                         len_in[a] = k - start
                     continue
                 xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
-                s00 = 0.0
-                s01 = 0.0
-                s02 = 0.0
-                s11 = 0.0
-                s12 = 0.0
-                s22 = 0.0
+                S = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
                 start = row_start[a]
                 k = start
                 for m in range(start, start + row_len[a]):
@@ -233,79 +150,61 @@ def strain_pass(row_start, row_len, nbr, X, U, rho, volume, uniform_volume, n_fl
                         nbr_in, k)
                     if not inside:
                         continue  # a skin slot: outside the support, the reference drops it
-                    u0 = ua0 - U[0, b]
-                    u1 = ua1 - U[1, b]
-                    w = 1.0 if uniform_volume else volume[b]
-                    if dim == 2:
-                        q00 = strain_pair_diagonal(u0, r0, F)
-                        q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
-                        q11 = strain_pair_diagonal(u1, r1, F)
-                        if uniform_volume:
-                            s00 += q00
-                            s01 += q01
-                            s11 += q11
-                        else:
-                            s00 += w * q00
-                            s01 += w * q01
-                            s11 += w * q11
-                    else:
-                        u2 = ua2 - U[2, b]
-                        q00 = strain_pair_diagonal(u0, r0, F)
-                        q01 = strain_pair_off_diagonal(u0, r1, u1, r0, F)
-                        q02 = strain_pair_off_diagonal(u0, r2c, u2, r0, F)
-                        q11 = strain_pair_diagonal(u1, r1, F)
-                        q12 = strain_pair_off_diagonal(u1, r2c, u2, r1, F)
-                        q22 = strain_pair_diagonal(u2, r2c, F)
-                        if uniform_volume:
-                            s00 += q00
-                            s01 += q01
-                            s02 += q02
-                            s11 += q11
-                            s12 += q12
-                            s22 += q22
-                        else:
-                            s00 += w * q00
-                            s01 += w * q01
-                            s02 += w * q02
-                            s11 += w * q11
-                            s12 += w * q12
-                            s22 += w * q22
+                    S = strain_slot(S, U, ua0, ua1, ua2, b, r0, r1, r2c, F, uniform_volume,
+                                    volume, dim)
                 if store_F:
                     len_in[a] = k - start
-                if uniform_volume:
-                    s00 = -(v0 * s00)
-                    s01 = -(v0 * s01)
-                    s02 = -(v0 * s02)
-                    s11 = -(v0 * s11)
-                    s12 = -(v0 * s12)
-                    s22 = -(v0 * s22)
-                else:
-                    s00 = -s00
-                    s01 = -s01
-                    s02 = -s02
-                    s11 = -s11
-                    s12 = -s12
-                    s22 = -s22
-                # the closure at particle a: eqs. (5)-(6), sphval.solver.turbulence
-                if dim == 2:
-                    S2 = double_contraction_2d(s00, s01, s11)
-                else:
-                    S2 = double_contraction_3d(s00, s01, s02, s11, s12, s22)
-                nut = eddy_viscosity(S2, cs, h)
-                k = yoshizawa_k(S2, ci, k_width)
+                strain_closure(a, S, uniform_volume, v0, cs, h, ci, k_width, rho[a], nu_t,
+                               R_over_rho, dim)
+            c = next_chunk(counter)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def density_strain_pass(row_start, row_len, nbr, X, U, rho, mass, volume, uniform_mass,
+                        uniform_volume, n_fluid, kid, kc, reach2, dd_code, dd_args, cs, h, ci,
+                        k_width, use_turb, order, out, R_over_rho, nu_t, F_pairs, nbr_in,
+                        len_in, dim_tag, bounds, counter, n_workers):
+    """The staggered integrator's first pass (:mod:`sphval.solver.integrators`): at each
+    row, over one walk of its full neighbour row, the continuity sum (10) [+ density
+    diffusion] of :func:`density_pass` into ``out`` (original order) and, at fluid rows with
+    ``use_turb``, the strain rate and closure of :func:`strain_pass`; it evaluates F and
+    writes the compacted in-support rows for the force pass that follows. Each sum adds the
+    same terms in the same order as the single-sum passes."""
+    dim = len(dim_tag)  # a compile-time constant (module docstring)
+    m0 = mass[0]
+    v0 = volume[0]
+    use_delta = dd_code != 0
+    counter[0] = 0
+    n_chunks = bounds.shape[0] - 1
+    for _ in prange(n_workers):
+        c = next_chunk(counter)
+        while c < n_chunks:
+            for a in range(bounds[c], bounds[c + 1]):
+                xa0, xa1, xa2, ua0, ua1, ua2 = row_origin(X, U, a, dim)
                 rho_a = rho[a]
-                nu_t[a] = nut
-                if dim == 2:
-                    R_over_rho[0, a] = reynolds_stress_component(nut, s00, k, True) / rho_a
-                    R_over_rho[1, a] = reynolds_stress_component(nut, s01, k, False) / rho_a
-                    R_over_rho[2, a] = reynolds_stress_component(nut, s11, k, True) / rho_a
-                else:
-                    R_over_rho[0, a] = reynolds_stress_component(nut, s00, k, True) / rho_a
-                    R_over_rho[1, a] = reynolds_stress_component(nut, s01, k, False) / rho_a
-                    R_over_rho[2, a] = reynolds_stress_component(nut, s02, k, False) / rho_a
-                    R_over_rho[3, a] = reynolds_stress_component(nut, s11, k, True) / rho_a
-                    R_over_rho[4, a] = reynolds_stress_component(nut, s12, k, False) / rho_a
-                    R_over_rho[5, a] = reynolds_stress_component(nut, s22, k, True) / rho_a
+                fluid_a = a < n_fluid
+                strain = use_turb and fluid_a
+                s = 0.0
+                S = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                start = row_start[a]
+                k = start
+                for m in range(start, start + row_len[a]):
+                    b, r0, r1, r2c, rr, F, inside, k = visit_slot(
+                        X, xa0, xa1, xa2, nbr, m, dim, kid, kc, reach2, F_pairs, False, True,
+                        nbr_in, k)
+                    if not inside:
+                        continue  # a skin slot: outside the support, the reference drops it
+                    s = continuity_slot(s, U, ua0, ua1, ua2, b, r0, r1, r2c, rr, F, dim,
+                                        use_delta, fluid_a, n_fluid, uniform_mass, m0, mass,
+                                        rho_a, rho, volume, dd_code, dd_args)
+                    if strain:
+                        S = strain_slot(S, U, ua0, ua1, ua2, b, r0, r1, r2c, F,
+                                        uniform_volume, volume, dim)
+                out[order[a]] = continuity_row(s, uniform_mass, use_delta, m0)
+                len_in[a] = k - start
+                if strain:
+                    strain_closure(a, S, uniform_volume, v0, cs, h, ci, k_width, rho_a, nu_t,
+                                   R_over_rho, dim)
             c = next_chunk(counter)
 
 

@@ -25,7 +25,7 @@ from math import sqrt
 from numba import njit, prange
 
 from .kernels import kernel_w
-from .rates import pair_offset
+from .slots import pair_offset
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
