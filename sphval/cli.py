@@ -15,7 +15,9 @@ import threading
 
 from . import api
 from .harness import cli as harness_cli
-from .harness.bench import DEFAULT_CASES, bench_compare, bench_executions, format_rows
+from .harness.bench import (DEFAULT_CASES, REFERENCE_RUNS, bench_compare, bench_executions,
+                            bench_reference_runs, format_reference_rows,
+                            format_rows)
 from .harness.cost import particle_limit
 from .harness.cli import UsageError, add_max_particles
 from .harness.experiments import available_experiments, load_experiment
@@ -25,6 +27,7 @@ from .solver.bounds import argtype, bound
 from .solver.cases import CASES
 from .solver.config import ConfigError, field_docs, parse_set
 from .solver.setup import PAPER_AS_WRITTEN, SCHEMES, resolve
+from .solver.execution import env_threads
 from .solver.fronts import FRONT_ESTIMATORS
 from .solver.geometry import ParticleLimitError, check_particle_limit
 from .solver.models import REGISTRIES
@@ -120,6 +123,8 @@ def cmd_compare(args) -> int:
 def cmd_bench(args) -> int:
     if args.case is not None and args.case not in CASES:
         raise UsageError(f"--case {args.case!r} is not known; allowed: {', '.join(CASES)}")
+    if args.reference_runs:
+        return _bench_reference_runs(args)
     if args.dx:
         cases = [(args.case or DEFAULT_CASES[0][0], dx) for dx in args.dx]
     elif args.case is not None:
@@ -127,6 +132,7 @@ def cmd_bench(args) -> int:
     else:
         cases = list(DEFAULT_CASES)
     overrides = parse_set(args.set)
+    steps = args.steps if args.steps is not None else 50
     for case, dx in cases:  # validate every case (and its size) before timing any
         values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
         _check_size(resolve(case, {**values, **overrides}), args)
@@ -134,13 +140,39 @@ def cmd_bench(args) -> int:
     # the thread count checked, and clamped with run's warning, before anything runs
     executions = bench_executions(backends, args.threads)
     for case, dx in cases:
-        rows = bench_compare(case, dx, steps=args.steps, overrides=overrides,
-                             executions=executions, repeat=args.repeat, isolate=args.isolate)
+        rows = bench_compare(case, dx, steps=steps, overrides=overrides,
+                             executions=executions, repeat=args.repeat, isolate=args.isolate,
+                             t_end=args.t_end)
         if args.json:
             for row in rows:
                 print(json.dumps(row), flush=True)
         else:
             print(format_rows(rows, args.isolate), flush=True)
+    return 0
+
+
+def _bench_reference_runs(args) -> int:
+    """``sphval bench --reference-runs``: the paper's reference runs at their own spacing,
+    each timed for a few steps and projected to its end (sphval.harness.bench)."""
+    for flag, given in (("--case", args.case is not None), ("--dx", bool(args.dx)),
+                        ("--t-end", args.t_end is not None)):
+        if given:
+            raise UsageError(f"{flag} does not apply to --reference-runs (each run has its own "
+                             "case, spacing and end)")
+    overrides = parse_set(args.set)
+    for ref in REFERENCE_RUNS:  # validate every run (and its size) before timing any
+        _check_size(resolve(ref.case, {"dx": ref.dx, "t_end": ref.t_end_s, **overrides}), args)
+    # numba on every core (0) unless --backend, --threads or SPHVAL_THREADS narrow it: the
+    # reference runs are long runs' rates
+    threads = args.threads if args.threads is not None or env_threads() is not None else 0
+    executions = bench_executions([args.backend or "numba"], threads)
+    rows = bench_reference_runs(executions, repeat=args.repeat, steps=args.steps,
+                                overrides=overrides, isolate=args.isolate)
+    if args.json:
+        for row in rows:
+            print(json.dumps(row), flush=True)
+    else:
+        print(format_reference_rows(rows), flush=True)
     return 0
 
 
@@ -191,8 +223,17 @@ def build_parser() -> argparse.ArgumentParser:
                         "without --dx is timed at its preset spacing)")
     b.add_argument("--dx", type=float, action="append",
                    help="spacing(s) [m] (default: 0.0025 and 0.001)")
-    b.add_argument("--steps", type=argtype("steps"), default=50,
-                   help=f"time steps to time, 1 to {MAX_BENCH_STEPS}")
+    b.add_argument("--steps", type=argtype("steps"), default=None,
+                   help=f"time steps to time, 1 to {MAX_BENCH_STEPS} (default 50; with "
+                        "--reference-runs each run's own)")
+    b.add_argument("--t-end", type=argtype("t_end"), dest="t_end", default=None, metavar="SECONDS",
+                   help="physical time the time to solution is projected to (default: the "
+                        "case's t_end, e.g. dry-bed-1 0.25 s = T 3.5)")
+    b.add_argument("--reference-runs", action="store_true", dest="reference_runs",
+                   help="time a short stretch of each reference run (dry bed I at 1 mm to "
+                        "T = 3.5, Lobovsky H/200 to T = 7.15, column-3d at 0.01 m to 1 s) "
+                        "and project its wall time (numba on every core unless --backend/"
+                        "--threads)")
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--json", action="store_true", help="one JSON object per line")
     add_max_particles(b)
