@@ -69,15 +69,20 @@ def target_time(case: str, overrides: dict | None = None, t_end: float | None = 
     return float(CASES[case].defaults["t_end"])
 
 
+def bench_config(case: str, dx: float, overrides: dict | None = None) -> SimConfig:
+    """The configuration a bench row times: ``case`` at ``dx``, no sampling or snapshots
+    and an end far away (the steps are counted), then ``overrides``."""
+    values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
+    return resolve(case, {**values, **(overrides or {})})
+
+
 def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = None,
                execution: Execution | None = None, t_end: float | None = None,
                rebuild_s: float | None = None) -> dict:
     """Time ``steps`` full steps (after the set-up and first force evaluation), and project
     a whole run to :func:`target_time` (``rebuild_s``: the rebuild cost measured already,
     else measured here, see :func:`rebuild_seconds`)."""
-    values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
-    values.update(overrides or {})
-    cfg = resolve(case, values)
+    cfg = bench_config(case, dx, overrides)
     execution = execution or Execution.from_env()
     t0 = time.perf_counter()
     result = simulate(cfg, max_steps=steps, execution=execution)
@@ -336,9 +341,8 @@ def bench_compare(case: str, dx: float, steps: int = 50, overrides: dict | None 
         row["repeat"] = len(rs)
         row["particle_steps_per_s_all"] = [r["particle_steps_per_s"] for r in rs]
         row["rebuild_ms"] = statistics.median(r["rebuild_ms"] for r in rs)
-        values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
-        cfg = resolve(case, {**values, **(overrides or {})})
-        row.update(time_to_solution(cfg, row, target_time(case, overrides, t_end)))
+        row.update(time_to_solution(bench_config(case, dx, overrides), row,
+                                    target_time(case, overrides, t_end)))
         rows.append(row)
     base = {(r["backend"], r["threads"]): r["particle_steps_per_s"] for r in rows}
     ref = base.get(("numpy", 1))
