@@ -151,13 +151,9 @@ def particle_limit(value: int | None = None) -> int:
     text = os.environ.get("SPHVAL_MAX_PARTICLES")
     if text is None or not text.strip():
         return DEFAULT_MAX_PARTICLES
-    try:
-        limit = int(text.strip())
-    except ValueError:
-        limit = 0
-    if limit < 1:
-        raise ConfigError(f"SPHVAL_MAX_PARTICLES={text!r} is not a positive integer")
-    return limit
+    from ..solver.bounds import check  # the one table of bounds (docs/bounds.md)
+
+    return int(check("max_particles", text.strip(), "SPHVAL_MAX_PARTICLES"))
 
 
 @dataclass
