@@ -57,15 +57,17 @@ class Variant:
 
     def overrides(self, case: str) -> dict:
         out = dict(self.values)
-        if self.factor is not None:
-            base = CASES[case].defaults.get("sound_speed", FIELDS["sound_speed"].default)
+        if self.factor is not None:  # F x the sound speed the default resolves for the case
+            base = resolve(case).sound_speed
+            out["sound_speed_model"] = "fixed"
             out["sound_speed"] = self.factor * float(base)
         return out
 
     def keys(self) -> set:
-        """The configuration keys the row sets (sound_speed for a sound_speed_factor row)."""
-        return (set(self.values) - {"scheme"}) | ({"sound_speed"} if self.factor is not None
-                                                  else set())
+        """The configuration keys the row sets (sound_speed and sound_speed_model for a
+        sound_speed_factor row)."""
+        return (set(self.values) - {"scheme"}) | ({"sound_speed", "sound_speed_model"}
+                                                  if self.factor is not None else set())
 
 
 @dataclass(frozen=True)
