@@ -6,6 +6,11 @@ and returns the files' contents (bytes); the parent writes the cache (see
 ``concurrent.futures.ProcessPoolExecutor`` (``--jobs N``) or to a
 ``dask.distributed.Client`` (``--scheduler ADDRESS``), so Dask workers need no shared
 filesystem, and both give bit-identical results (the solver is deterministic).
+
+A local run checkpoints into ``runs/KEY.checkpoint/`` (:func:`checkpoint_folder`,
+:mod:`sphval.io.resume`) at intervals of wall time; after a kill, the next sweep's run of
+that key continues from its last checkpoint, to the files an uninterrupted run writes. The
+folder is removed once the run is stored.
 """
 
 from __future__ import annotations
@@ -20,14 +25,17 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 
+from .. import __version__
+from ..io.atomic import safe_rmtree
 from ..io.rundir import COMPARE_ERROR, METRICS, TIMESERIES, update_marker
 from ..solver.config import ConfigError
 from ..solver.geometry import ParticleLimitError, check_particle_limit
 from ..solver.execution import Execution, available_cores, env_threads
 from ..validation.compare import compare_run, ensure_metrics
 from .cache import (COMPLETED, CORRUPT, FAILED, LOCK_REFRESH_S, MARKER, PENDING,
-                    ResultStore)
+                    SOLVER_SCHEMA, ResultStore)
 from .cost import Estimate, estimate, particle_limit
 from .experiments import Experiment, RunSpec
 from .progress import SweepProgress, fmt_seconds as _fmt_seconds
@@ -163,6 +171,19 @@ class _Result:
         return self._value
 
 
+def checkpoint_folder(store: ResultStore, key: str) -> Path:
+    """Where the run ``key`` keeps its checkpoint while it runs (:mod:`sphval.io.resume`):
+    ``runs/KEY.checkpoint/``. A sweep killed mid-run leaves it; the next sweep's run of that
+    key continues from it (local jobs: a Dask worker's files may not be this machine's)."""
+    return store.runs_dir / f"{store.run_dir(key).name}.checkpoint"
+
+
+def checkpoint_identity() -> dict:
+    """The cache's identity fields a sweep's checkpoint must match, besides the
+    configuration and the solver's code (:func:`sphval.solver.checkpoint.identity`)."""
+    return {"sphval_version": __version__, "solver_schema": SOLVER_SCHEMA}
+
+
 def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict) -> str:
     run = p.run
     old = store.run_info(run.key)  # a rerun keeps the run's other experiments
@@ -187,6 +208,7 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
             compare_run(run_dir)
 
     store.store(run.key, files, info, after_move=after_move)
+    safe_rmtree(checkpoint_folder(store, run.key), store.runs_dir)  # the run is stored
     store.write_index()
     return result["status"]
 
@@ -292,10 +314,14 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
             limit = min(jobs, len(todo))
             pool = ProcessPoolExecutor(max_workers=limit, mp_context=mp.get_context("spawn"),
                                        initializer=_exit_when_orphaned)
-            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label, ex)  # noqa: E731
+            submit = lambda p: pool.submit(simulate_run, p.run.cfg.to_dict(), p.run.label, ex,  # noqa: E731
+                                           str(checkpoint_folder(store, p.run.key)),
+                                           checkpoint_identity())
         else:
             limit = 1  # in-process, one at a time (the call runs inside submit)
-            submit = lambda p: _Result(simulate_run, p.run.cfg.to_dict(), p.run.label, ex)  # noqa: E731
+            submit = lambda p: _Result(simulate_run, p.run.cfg.to_dict(), p.run.label, ex,  # noqa: E731
+                                       str(checkpoint_folder(store, p.run.key)),
+                                       checkpoint_identity())
 
         queue = list(todo)
         waiting: list[Planned] = []  # claimed by another live sweep

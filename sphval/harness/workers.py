@@ -12,6 +12,7 @@ import time
 import traceback
 from pathlib import Path
 
+from ..io.resume import RunCheckpoint
 from ..io.rundir import COMPLETED, ERROR, FAILED
 from ..io.runner import run_to_directory
 from ..solver.setup import from_dict
@@ -51,11 +52,16 @@ def _terminate_workers(pool) -> None:
         proc.terminate()
 
 
-def simulate_run(cfg_dict: dict, label: str, execution: dict | None = None) -> dict:
+def simulate_run(cfg_dict: dict, label: str, execution: dict | None = None,
+                 checkpoint_dir: str | None = None, identity: dict | None = None) -> dict:
     """Simulate one configuration; return status and every file of its run directory.
 
     ``execution``: backend and threads (:class:`~sphval.solver.execution.Execution` as a
     dict; None: the worker's environment). It is recorded in meta.json, not in the key.
+    ``checkpoint_dir``: the run's checkpoint folder (:mod:`sphval.io.resume`; None: no
+    checkpoints): the run continues from a checkpoint there that matches it (``identity``:
+    the caller's identity fields), and checkpoints into it; the caller removes it once the
+    run is stored.
 
     Never raises for a solver problem: an exception is returned as a failed run with its
     traceback in ``error.txt``.
@@ -68,8 +74,12 @@ def simulate_run(cfg_dict: dict, label: str, execution: dict | None = None) -> d
         status, reason, meta = FAILED, None, {}
         try:
             cfg = from_dict(cfg_dict)
-            meta = run_to_directory(cfg, out, progress=False, label=label,
-                                    execution=Execution.from_dict(execution))
+            ex = Execution.from_dict(execution)
+            checkpoint = None if checkpoint_dir is None else RunCheckpoint(
+                checkpoint_dir, cfg, ex, resume="auto", extra=identity, keep=True,
+                what=f"run {label}")
+            meta = run_to_directory(cfg, out, progress=False, label=label, execution=ex,
+                                    checkpoint=checkpoint)
             status = COMPLETED if meta.get("status") == "completed" else FAILED
             reason = meta.get("reason")
             if status == FAILED and not reason:

@@ -25,6 +25,7 @@ from .atomic import replace_dir, write_atomic, write_text_atomic
 from ..solver.config import SimConfig
 from ..solver.execution import Execution
 from ..solver.simulation import Progress, SimulationResult, simulate
+from .resume import RunCheckpoint
 
 
 def git_commit() -> str | None:
@@ -184,7 +185,8 @@ def is_run_dir(path) -> bool:
 
 def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
                      label: str | None = None, replace: bool = False,
-                     execution: Execution | None = None) -> dict:
+                     execution: Execution | None = None,
+                     checkpoint: RunCheckpoint | None = None) -> dict:
     """Simulate ``cfg`` and write its run directory; returns meta.json's content.
 
     The directory is built in a hidden sibling and renamed to ``out_dir`` only when every
@@ -192,6 +194,8 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
     ``replace`` it may hold an earlier run (:func:`is_run_dir`), which is swapped out only
     when the new one is complete. RuntimeWarnings of the solver are recorded in
     meta.json (``warnings``) and named in a failed run's reason, never printed.
+    ``checkpoint``: the run's checkpoint folder (:mod:`sphval.io.resume`): checkpoints at
+    intervals, and the state a resumed run continues from; removed once the run is done.
     """
     out = Path(out_dir)
 
@@ -199,6 +203,7 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
         write_text_atomic(tmp / "config.json", cfg.to_json() + "\n")
         snaps = tmp / "snapshots"
         vtk_times: dict[int, float] = {}
+        checkpoints = checkpoint.start(tmp, vtk_times) if checkpoint is not None else None
 
         def on_snapshot(index, state, pressure, kind):
             save_snapshot(snaps, index, state, pressure, kind, cfg)
@@ -208,7 +213,7 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
         prog = Progress(cfg.t_end, label or cfg.case, enabled=progress)
         with collect_warnings() as caught:
             result = simulate(cfg, on_snapshot=on_snapshot, progress=prog,
-                              execution=execution)
+                              execution=execution, checkpoints=checkpoints)
         if vtk_times:
             write_pvd(snaps, vtk_times)
         if result.probes is not None and result.probes.active:  # probes.csv: docs/run-format.md
@@ -225,4 +230,7 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
         write_text_atomic(tmp / "meta.json", json.dumps(meta, indent=2, sort_keys=True) + "\n")
         return meta
 
-    return replace_dir(out, build, root=out.parent, replace_ok=is_run_dir if replace else None)
+    meta = replace_dir(out, build, root=out.parent, replace_ok=is_run_dir if replace else None)
+    if checkpoint is not None:
+        checkpoint.finish()  # the run is in place: its checkpoint is spent
+    return meta

@@ -158,12 +158,28 @@ _WHAT = {"config_sha256": "another configuration",
          "backend": "another backend"}
 
 
-def mismatch(header: dict, expected: dict) -> str | None:
-    """Why a checkpoint's header does not belong to ``expected``; None if it does."""
+def config_changes(saved: dict | None, cfg) -> str:
+    """The fields in which ``cfg`` differs from the configuration ``saved`` in a
+    checkpoint's header, as ' (t_end: 0.1 there, 0.11 here)'; '' when they cannot be named."""
+    if not isinstance(saved, dict) or cfg is None:
+        return ""
+    here = json.loads(json.dumps(cfg.to_dict()))
+    names = sorted(k for k in set(saved) | set(here) if saved.get(k) != here.get(k))
+    if not names:
+        return ""
+    shown = "; ".join(f"{k}: {saved.get(k)!r} there, {here.get(k)!r} here" for k in names[:3])
+    return f" ({shown}{'; ...' if len(names) > 3 else ''})"
+
+
+def mismatch(header: dict, expected: dict, cfg=None) -> str | None:
+    """Why a checkpoint's header does not belong to ``expected``; None if it does.
+    ``cfg``: this run's configuration, to name the fields that differ."""
     for key, want in expected.items():
         have = header.get(key)
         if have != want:
             what = _WHAT.get(key, f"another {key}")
+            if key == "config_sha256":
+                return f"it is of {what}{config_changes(header.get('config'), cfg)}"
             if key == "backend":
                 return (f"it was written by the {have} backend, this run uses {want} (the "
                         f"backends' sums differ in their last bits; use --backend {have})")
@@ -188,6 +204,7 @@ class Checkpoints:
     path: Path
     identity: dict
     interval_s: float = DEFAULT_INTERVAL_S
+    config: dict | None = None  # the configuration, in the header (names what differs)
     every_steps: int = 0
     resume: LoopState | None = None
     before_save: Callable[[], dict] | None = None
@@ -216,7 +233,7 @@ class Checkpoints:
             loop.extra = self.before_save()
         self.written += 1
         loop.written, loop.resumed_from = self.written, list(self.resumed_from)
-        write_checkpoint(self.path, loop, self.identity)
+        write_checkpoint(self.path, loop, self.identity, self.config)
         if self.after_save is not None:
             self.after_save(loop)
         self._last = time.perf_counter()
@@ -238,11 +255,13 @@ def check_interval(value) -> float:
 
 
 # ----------------------------------------------------------------------------- the file
-def write_checkpoint(path, loop: LoopState, ident: dict) -> Path:
-    """Write ``loop`` to ``path`` atomically (temporary file, fsync, ``os.replace``)."""
+def write_checkpoint(path, loop: LoopState, ident: dict, config: dict | None = None) -> Path:
+    """Write ``loop`` to ``path`` atomically (temporary file, fsync, ``os.replace``);
+    ``config`` (the configuration's dict) goes into the header, to name what differs."""
     path = Path(path)
     payload = pickle.dumps(loop, protocol=pickle.HIGHEST_PROTOCOL)
-    header = {"format": FORMAT, **ident, "step": int(loop.state.step), "t": float(loop.state.t),
+    header = {"format": FORMAT, **ident, "config": config,
+              "step": int(loop.state.step), "t": float(loop.state.t),
               "payload_bytes": len(payload),
               "payload_sha256": hashlib.sha256(payload).hexdigest(),
               "host": socket.gethostname(), "pid": os.getpid(), "written_at": time.time()}
@@ -292,12 +311,13 @@ def read_header(path) -> dict:
     return header
 
 
-def read_checkpoint(path, expected: dict) -> tuple[dict, LoopState]:
+def read_checkpoint(path, expected: dict, cfg=None) -> tuple[dict, LoopState]:
     """(header, loop state) of the checkpoint ``path`` if it belongs to ``expected``
-    (:func:`identity`) and its payload is whole; else :class:`CheckpointError`."""
+    (:func:`identity`) and its payload is whole; else :class:`CheckpointError` (naming the
+    fields in which ``cfg``, when given, differs from the checkpoint's configuration)."""
     path = Path(path)
     header = read_header(path)
-    why = mismatch(header, expected)
+    why = mismatch(header, expected, cfg)
     if why:
         raise CheckpointError(f"checkpoint {str(path)!r} cannot be resumed: {why}")
     with open(path, "rb") as fh:
