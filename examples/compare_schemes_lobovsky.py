@@ -17,9 +17,28 @@ from pathlib import Path
 
 import sphval
 
+
+def fail(message: str):
+    """A problem the user can fix: one line on stderr, exit status 2 (no traceback)."""
+    print(f"{Path(sys.argv[0]).name}: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def one_line(kind, exc, tb):
+    """sphval's refusals and unusable paths end the script in one line (exit status 2)."""
+    if issubclass(kind, (sphval.SphvalError, OSError)):
+        fail(str(exc).splitlines()[0] if str(exc).strip() else kind.__name__)
+    sys.__excepthook__(kind, exc, tb)
+
+
+sys.excepthook = one_line  # a script's hook; a notebook shows the exception as usual
+
+
 TINY = "--tiny" in sys.argv or os.environ.get("SPHVAL_EXAMPLE_TINY") == "1"
 OUT = Path(sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv
            else os.environ.get("SPHVAL_EXAMPLE_OUT", "example-output"))
+if OUT.exists() and not OUT.is_dir():
+    fail(f"--out {str(OUT)!r} exists and is not a directory")
 OUT.mkdir(parents=True, exist_ok=True)
 SETTINGS = dict(dx=0.05, t_end=0.05) if TINY else {}  # empty: the preset's dx and t_end
 
@@ -28,6 +47,8 @@ runs = {scheme: sphval.run("lobovsky-2d", scheme=scheme, out=OUT / f"lobovsky-{s
                            replace=True, **SETTINGS)
         for scheme in ("default", "paper")}
 for scheme, run in runs.items():
+    if not run.completed:  # a failed run's numbers are not results
+        fail(f"the {scheme} run failed: {run.reason}")
     print(f"{scheme}: {run.status}, {run.meta['n_steps']} steps, "
           f"probe columns {', '.join(c for c in run.probes.columns if c != 't_s')}")
 

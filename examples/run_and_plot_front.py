@@ -16,20 +16,42 @@ from pathlib import Path
 
 import sphval
 
+
+def fail(message: str):
+    """A problem the user can fix: one line on stderr, exit status 2 (no traceback)."""
+    print(f"{Path(sys.argv[0]).name}: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def one_line(kind, exc, tb):
+    """sphval's refusals and unusable paths end the script in one line (exit status 2)."""
+    if issubclass(kind, (sphval.SphvalError, OSError)):
+        fail(str(exc).splitlines()[0] if str(exc).strip() else kind.__name__)
+    sys.__excepthook__(kind, exc, tb)
+
+
+sys.excepthook = one_line  # a script's hook; a notebook shows the exception as usual
+
+
 TINY = "--tiny" in sys.argv or os.environ.get("SPHVAL_EXAMPLE_TINY") == "1"
 OUT = Path(sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv
            else os.environ.get("SPHVAL_EXAMPLE_OUT", "example-output"))
 DX, T_END = (0.02, 0.05) if TINY else (0.005, 0.4)  # particle spacing [m], end time [s]
+if OUT.exists() and not OUT.is_dir():
+    fail(f"--out {str(OUT)!r} exists and is not a directory")
 OUT.mkdir(parents=True, exist_ok=True)
 
 # %% [markdown]
 # `sphval.run` resolves the case preset with the overrides, simulates it into a run
 # directory (see `docs/run-format.md`), writes its metrics and returns the loaded run.
-# `replace=True` lets the script be rerun into the same folder.
+# `replace=True` lets the script be rerun into the same folder (an earlier run there is
+# replaced only by one that completed).
 
 # %%
 run = sphval.run("dry-bed-1", dx=DX, t_end=T_END, out=OUT / "dry-bed-1", replace=True)
 print(run)
+if not run.completed:  # a failed run's numbers are not results
+    fail(f"the run failed: {run.reason}")
 print(f"{run.meta['n_fluid']} fluid particles, {run.meta['n_steps']} steps")
 
 # %% [markdown]

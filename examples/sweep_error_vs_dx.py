@@ -21,9 +21,28 @@ from matplotlib.figure import Figure
 
 import sphval
 
+
+def fail(message: str):
+    """A problem the user can fix: one line on stderr, exit status 2 (no traceback)."""
+    print(f"{Path(sys.argv[0]).name}: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def one_line(kind, exc, tb):
+    """sphval's refusals and unusable paths end the script in one line (exit status 2)."""
+    if issubclass(kind, (sphval.SphvalError, OSError)):
+        fail(str(exc).splitlines()[0] if str(exc).strip() else kind.__name__)
+    sys.__excepthook__(kind, exc, tb)
+
+
+sys.excepthook = one_line  # a script's hook; a notebook shows the exception as usual
+
+
 TINY = "--tiny" in sys.argv or os.environ.get("SPHVAL_EXAMPLE_TINY") == "1"
 OUT = Path(sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv
            else os.environ.get("SPHVAL_EXAMPLE_OUT", "example-output"))
+if OUT.exists() and not OUT.is_dir():
+    fail(f"--out {str(OUT)!r} exists and is not a directory")
 OUT.mkdir(parents=True, exist_ok=True)
 RESULTS = os.environ.get("SPHVAL_EXAMPLE_RESULTS")
 NAME = os.environ.get("SPHVAL_EXAMPLE_EXPERIMENT", "ci")
@@ -52,10 +71,12 @@ if RESULTS is None:
 
 # %%
 results = sphval.Results(RESULTS)
+runs = results.experiment(NAME)  # an experiment never swept into RESULTS: one line
+if not runs:
+    fail(f"experiment {NAME!r} has no finished runs in {str(RESULTS)!r}; run the sweep first")
 table = results.table(experiment=NAME).sort_values("dx")
 print(table[["label", "dx", "front_rms_Z", "front_rms_Z_shifted", "wall_time_s"]]
       .to_string(index=False))
-runs = results.experiment(NAME)
 finest = min(runs, key=lambda r: r.dx)
 print(f"{len(runs)} runs loaded; the finest (dx = {finest.dx:g} m) has "
       f"{finest.meta['n_fluid']} fluid particles")
