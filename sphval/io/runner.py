@@ -2,7 +2,8 @@
 
 See ``docs/run-format.md`` for the layout. The directory is built in a hidden sibling and
 renamed into place when complete (:func:`sphval.io.atomic.replace_dir`), so a reader never
-sees a half-written run, and an earlier run is never mixed with a new one.
+sees a half-written run, and an earlier run is never mixed with a new one; an earlier run
+given to ``replace`` is swapped out only for a new run that completed.
 """
 
 from __future__ import annotations
@@ -169,8 +170,9 @@ def warnings_note(lines: list[str], limit: int = 3) -> str:
 
 
 # every entry a run directory may hold: --replace replaces only a folder made of these
-RUN_ENTRIES = frozenset({"config.json", "meta.json", "timeseries.csv", "metrics.json",
-                         "snapshots", "error.txt", "compare_error.txt", "run.json", "COMPLETE"})
+RUN_ENTRIES = frozenset({rundir.CONFIG, rundir.META, rundir.TIMESERIES, rundir.PROBES,
+                         rundir.METRICS, rundir.SNAPSHOTS, rundir.ERROR, rundir.COMPARE_ERROR,
+                         rundir.RUN_INFO, rundir.MARKER})
 
 
 def is_run_dir(path) -> bool:
@@ -183,6 +185,21 @@ def is_run_dir(path) -> bool:
     return "config.json" in names and names <= RUN_ENTRIES
 
 
+class ReplaceFailedError(Exception):
+    """A rerun with ``replace`` did not complete (a blow-up, the sanity gate, the density
+    limit): the earlier run was kept byte for byte and the new one was not kept. ``meta``
+    is the failed run's meta.json content, ``out`` the folder that still holds the earlier
+    run."""
+
+    def __init__(self, out: Path, meta: dict):
+        self.out = Path(out)
+        self.meta = meta
+        reason = meta.get("reason") or f"status {meta.get('status')!r}"
+        super().__init__(f"the new run failed ({reason}); the earlier run in {str(out)!r} is "
+                         "kept unchanged and the failed run was not kept (run it into a new "
+                         "--out to see its files)")
+
+
 def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
                      label: str | None = None, replace: bool = False,
                      execution: Execution | None = None,
@@ -190,14 +207,19 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
     """Simulate ``cfg`` and write its run directory; returns meta.json's content.
 
     The directory is built in a hidden sibling and renamed to ``out_dir`` only when every
-    file is written: a crash or Ctrl-C leaves no run behind, never a mixture. ``out_dir`` must not exist or be empty; with
-    ``replace`` it may hold an earlier run (:func:`is_run_dir`), which is swapped out only
-    when the new one is complete. RuntimeWarnings of the solver are recorded in
-    meta.json (``warnings``) and named in a failed run's reason, never printed.
+    file is written: a crash or Ctrl-C leaves no run behind, never a mixture. ``out_dir``
+    must not exist or be empty; with ``replace`` it may hold an earlier run
+    (:func:`is_run_dir`), which is swapped out only when the new one has *completed*: a new
+    run that fails (status ``failed``: a blow-up, the sanity gate, the density-error limit)
+    raises :class:`ReplaceFailedError` and leaves the earlier run byte for byte, and the
+    failed run is removed with its temporary folder. Into a new or empty folder a failed
+    run is written as such (status ``failed``). RuntimeWarnings of the solver are recorded
+    in meta.json (``warnings``) and named in a failed run's reason, never printed.
     ``checkpoint``: the run's checkpoint folder (:mod:`sphval.io.resume`): checkpoints at
     intervals, and the state a resumed run continues from; removed once the run is done.
     """
     out = Path(out_dir)
+    replacing = replace and out.is_dir() and any(out.iterdir())
 
     def build(tmp: Path) -> dict:
         write_text_atomic(tmp / "config.json", cfg.to_json() + "\n")
@@ -227,10 +249,17 @@ def run_to_directory(cfg: SimConfig, out_dir, progress: bool | None = None,
         meta["warnings"] = caught
         if caught and meta["status"] != "completed":
             meta["reason"] = f"{meta['reason'] or meta['status']} ({warnings_note(caught)})"
+        if replacing and meta["status"] != "completed":
+            raise ReplaceFailedError(out, meta)  # replace_dir removes tmp, keeps the old run
         write_text_atomic(tmp / "meta.json", json.dumps(meta, indent=2, sort_keys=True) + "\n")
         return meta
 
-    meta = replace_dir(out, build, root=out.parent, replace_ok=is_run_dir if replace else None)
+    try:
+        meta = replace_dir(out, build, root=out.parent, replace_ok=is_run_dir if replace else None)
+    except ReplaceFailedError:
+        if checkpoint is not None:
+            checkpoint.finish()  # the run ended (failed): its checkpoint is spent
+        raise
     if checkpoint is not None:
         checkpoint.finish()  # the run is in place: its checkpoint is spent
     return meta

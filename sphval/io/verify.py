@@ -136,19 +136,19 @@ def verify_config(cfg: dict, where) -> SimConfig:
     values = {k: _typed(where, k, v) for k, v in cfg.items()}
     if values["case"] not in CASES:
         raise RunDirError(f"{where}: unknown case {values['case']!r}; known: {', '.join(CASES)}")
-    try:
-        config = SimConfig(**values)
-        check_finite(config)
-        check_fields(config)
-    except ConfigError as exc:
-        raise RunDirError(f"{where}: {exc}") from None
-    for selector, (_, registry) in REGISTRIES.items():
+    config = SimConfig(**values)
+    for selector, (_, registry) in REGISTRIES.items():  # names first: ranges may use them
         if getattr(config, selector) not in registry:
             raise RunDirError(f"{where}: {selector}={getattr(config, selector)!r} is not known; "
                               f"allowed: {', '.join(registry)}")
     if config.front_estimator not in FRONT_ESTIMATORS:
         raise RunDirError(f"{where}: front_estimator={config.front_estimator!r} is not known; "
                           f"allowed: {', '.join(FRONT_ESTIMATORS)}")
+    try:
+        check_finite(config)
+        check_fields(config)
+    except ConfigError as exc:
+        raise RunDirError(f"{where}: {exc}") from None
     return config
 
 
