@@ -4,11 +4,13 @@ Both are interpolations from the fluid particles; the sampler reads nothing but 
 (positions, densities, pressures, kinds) and the constant particle masses, so it works with
 any backend that produces that state.
 
+Where the probes may be, and which of them are on a wall, is decided from the geometry
+alone in :mod:`sphval.solver.probe_placement` (parsing, wall normals, the placement rules).
+
 Pressure probe (``pressure_probes = "NAME:x:z,..."`` in 2D, ``"NAME:x:y:z,..."`` in 3D)
-    A probe within ``dx`` of a wall surface (a tank wall, the floor, or a face of an
-    obstacle) is moved ``pressure_probe_offset * h`` (default h) into the fluid along that
-    surface's normal, to the point x_s; a probe farther from every wall is evaluated where
-    it is. The pressure there is the Shepard-normalised kernel sum over fluid particles b
+    A probe on a wall surface (a tank wall, the floor, or a face of an obstacle) is moved
+    ``pressure_probe_offset * h`` (default h) into the fluid along that surface's normal, to
+    the point x_s; a probe anywhere else is evaluated where it is. The pressure there is the Shepard-normalised kernel sum over fluid particles b
 
         p(x_s) = sum_b V_b p_b W(x_s - x_b, h) / sum_b V_b W(x_s - x_b, h),   V_b = m_b / rho_b,
 
@@ -66,181 +68,29 @@ Sampling at a fixed rate with an adaptive time step
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
 import numpy as np
 
-from .errors import ConfigError
-from .geometry import FLUID, TankGeometry, tank_geometry
+from .geometry import FLUID, TankGeometry
+from .probe_placement import (  # the probes' placement, re-exported for existing callers
+    WALL_SENSOR_PREFIXES,
+    LevelProbe,
+    PressureProbe,
+    ProbeError,
+    build_probes,
+    check_probes,
+    parse_level_probes,
+    parse_pressure_probes,
+    probe_columns,
+    wall_face_extent,
+    wall_normal,
+)
 
+__all__ = ["WALL_SENSOR_PREFIXES", "LevelProbe", "PressureProbe", "ProbeError", "ProbeSampler",
+           "build_probes", "check_probes", "integrated_depth", "parse_level_probes",
+           "parse_pressure_probes", "pressure_at", "probe_columns", "sensor_face_points",
+           "wall_face_extent", "wall_normal", "wall_pressure_at", "wall_pressures_at",
+           "water_level"]
 
-class ProbeError(ValueError):
-    """A probe list does not parse or names a point outside the tank."""
-
-
-@dataclass(frozen=True)
-class PressureProbe:
-    name: str
-    point: tuple  # where it was asked for [m]
-    normal: tuple  # unit normal into the fluid of the wall it sits on (zeros: not on a wall)
-    eval_point: tuple  # point + offset * normal [m]
-
-    @property
-    def on_wall(self) -> bool:
-        """A probe on a wall is also read as the experiment's sensor (module docstring)."""
-        return any(self.normal)
-
-
-@dataclass(frozen=True)
-class LevelProbe:
-    index: int  # 1, 2, ... in the order given
-    horizontal: tuple  # (x,) in 2D, (x, y) in 3D [m]
-
-
-def _floats(parts, text):
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise ProbeError(f"probe {text!r}: coordinates must be numbers") from None
-    if not all(math.isfinite(v) for v in values):
-        raise ProbeError(f"probe {text!r}: coordinates must be finite")
-    return values
-
-
-def parse_pressure_probes(text: str, dim: int) -> list[tuple[str, tuple]]:
-    """``"NAME:x:z,..."`` (2D) or ``"NAME:x:y:z,..."`` (3D) -> [(name, coords)]."""
-    out: list[tuple[str, tuple]] = []
-    for item in (s.strip() for s in text.split(",")):
-        if not item:
-            continue
-        parts = item.split(":")
-        if len(parts) != dim + 1 or not parts[0].strip():
-            form = "NAME:x:z" if dim == 2 else "NAME:x:y:z"
-            raise ProbeError(f"pressure probe {item!r}: expected {form}")
-        name = parts[0].strip()
-        if not all(c.isalnum() or c in "_-" for c in name):
-            raise ProbeError(f"pressure probe name {name!r}: use letters, digits, '_' or '-'")
-        if name in (n for n, _ in out):
-            raise ProbeError(f"pressure probe name {name!r} is given twice")
-        out.append((name, _floats(parts[1:], item)))
-    return out
-
-
-def parse_level_probes(text: str, dim: int) -> list[tuple]:
-    """``"x1,x2,..."`` (2D) or ``"x:y,..."`` (3D) -> [horizontal coords]."""
-    out = []
-    for item in (s.strip() for s in text.split(",")):
-        if not item:
-            continue
-        parts = item.split(":")
-        if len(parts) != dim - 1:
-            form = "x" if dim == 2 else "x:y"
-            raise ProbeError(f"level probe {item!r}: expected {form}")
-        out.append(_floats(parts, item))
-    return out
-
-
-def _surfaces(geom: TankGeometry):
-    """Every wall surface as (axis, plane value, unit normal sign into the fluid, box the
-    face spans in the other axes or None for an unbounded tank plane)."""
-    d = geom.dim
-    out = [(0, 0.0, +1.0, None), (0, geom.length, -1.0, None), (d - 1, 0.0, +1.0, None)]
-    if d == 3:
-        out += [(1, 0.0, +1.0, None), (1, geom.width, -1.0, None)]
-    for box in geom.obstacles:
-        for k in range(d - 1):
-            out += [(k, box.lo[k], -1.0, box), (k, box.hi[k], +1.0, box)]
-        if box.hi[-1] < geom.wall_height:  # the top face of a box lower than the walls
-            out.append((d - 1, box.hi[-1], +1.0, box))
-    return out
-
-
-def wall_normal(point, geom: TankGeometry, tol: float) -> np.ndarray:
-    """Unit normal into the fluid of the wall surface nearest ``point`` when that surface
-    is within ``tol``; zeros when the point is farther than ``tol`` from every wall."""
-    p = np.asarray(point, dtype=float)
-    best, normal = np.inf, np.zeros(geom.dim)
-    for axis, plane, sign, box in _surfaces(geom):
-        if box is not None:  # the face exists only over the box's extent in the other axes
-            others = [k for k in range(geom.dim) if k != axis]
-            if any(p[k] < box.lo[k] - tol or p[k] > box.hi[k] + tol for k in others):
-                continue
-        dist = abs(p[axis] - plane)
-        if dist <= tol and dist < best:
-            best = dist
-            normal = np.zeros(geom.dim)
-            normal[axis] = sign
-    return normal
-
-
-#: the wall sensor's two estimators, in the order of their probes.csv columns: the column
-#: prefix of each, by the name of the signal the validation stage scores it as
-WALL_SENSOR_PREFIXES = {"wall": "pwall_",  # extrapolated with the fluid's acceleration a_f
-                        "wall_fixed": "pwallg_"}  # Adami's form with the wall's a_w = 0
-
-
-def probe_columns(pressure: list[PressureProbe], levels: list[LevelProbe]) -> list[str]:
-    """The columns of probes.csv, in order: the time, each point probe, each gauge's level
-    and then its integrated depth, and every wall sensor's estimators
-    (:data:`WALL_SENSOR_PREFIXES`)."""
-    sensors = [p for p in pressure if p.on_wall]
-    return (["t_s"] + [f"p_{p.name}_Pa" for p in pressure]
-            + [f"level_{g.index}_m" for g in levels] + [f"depth_{g.index}_m" for g in levels]
-            + [f"{prefix}{p.name}_Pa" for prefix in WALL_SENSOR_PREFIXES.values()
-               for p in sensors])
-
-
-def wall_face_extent(point, normal, geom: TankGeometry, tol: float) -> list[tuple[int, float, float]]:
-    """The extent of the wall face a probe on a wall sits on, as (axis, lo, hi) for each axis
-    along the face (a tank wall spans the tank up to the walls' height, a box face the
-    box); [] for a probe not on a wall (``normal`` all zero)."""
-    p = np.asarray(point, dtype=float)
-    n = np.asarray(normal, dtype=float)
-    d = geom.dim
-    tank_hi = [geom.length] + ([geom.width] if d == 3 else []) + [geom.wall_height]
-    for axis, plane, sign, box in _surfaces(geom):
-        if n[axis] != sign or abs(p[axis] - plane) > tol:
-            continue
-        others = [k for k in range(d) if k != axis]
-        if box is None:
-            return [(k, 0.0, float(tank_hi[k])) for k in others]
-        if all(box.lo[k] - tol <= p[k] <= box.hi[k] + tol for k in others):
-            return [(k, float(box.lo[k]), float(box.hi[k])) for k in others]
-    return []
-
-
-def _inside_tank(p, geom: TankGeometry, tol: float) -> bool:
-    hi = geom.interior_hi
-    return all(-tol <= p[k] <= hi[k] + tol for k in range(geom.dim))
-
-
-def build_probes(cfg, geom: TankGeometry) -> tuple[list[PressureProbe], list[LevelProbe]]:
-    """The configured probes with their wall normals and evaluation points."""
-    tol = cfg.dx
-    pressure = []
-    for name, point in parse_pressure_probes(cfg.pressure_probes, cfg.dim):
-        if not _inside_tank(point, geom, 1e-9):
-            raise ProbeError(f"pressure probe {name} at {point} is outside the tank")
-        n = wall_normal(point, geom, tol)
-        ev = np.asarray(point) + cfg.pressure_probe_offset * cfg.h * n
-        pressure.append(PressureProbe(name, tuple(point), tuple(float(v) for v in n),
-                                      tuple(float(v) for v in ev)))
-    levels = []
-    for k, hz in enumerate(parse_level_probes(cfg.level_probes, cfg.dim), start=1):
-        if not _inside_tank(tuple(hz) + (0.0,), geom, 1e-9):
-            raise ProbeError(f"level probe {k} at {hz} is outside the tank")
-        levels.append(LevelProbe(k, tuple(hz)))
-    return pressure, levels
-
-
-def check_probes(cfg) -> None:
-    """Raise the config's error type when a probe list is malformed (used by validate)."""
-
-    try:
-        build_probes(cfg, tank_geometry(cfg))
-    except ProbeError as exc:
-        raise ConfigError(str(exc)) from None
 
 
 def pressure_at(point, position, pressure, volume, kernel, h: float, min_fill: float) -> float:

@@ -4,7 +4,10 @@ the first impact (onset, peak, impulse), a window's peak and mean, and an RMS di
 The targets :mod:`sphval.validation.targets.lobovsky` and
 :mod:`sphval.validation.targets.spheric` apply these to a run's ``probes.csv`` with their
 experiment's windows. Missing samples (the probe's kernel support nearly empty of fluid: a
-dry sensor) count as gauge pressure 0 for every metric and before filtering.
+dry sensor) count as gauge pressure 0 for every metric and before filtering - but a signal
+with no sample at all (every one missing: the sensor never had fluid in its support) has no
+band fraction, onset, peak, impulse or mean: each is None with the reason
+:data:`NO_SAMPLES`, never a value made of zeros.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from scipy.signal import butter, filtfilt
 __all__ = [
     "LOWPASS_HZ",
     "LOWPASS_ORDER",
+    "NO_SAMPLES",
     "band_fraction",
     "first_peak",
     "impulse",
@@ -28,14 +32,25 @@ __all__ = [
 LOWPASS_HZ = 200.0
 LOWPASS_ORDER = 4
 
+#: the reason a metric of a signal without a single sample is None
+NO_SAMPLES = "no samples: every sample is missing (no fluid in the probe's support at any time)"
+
+
+def no_samples(y) -> bool:
+    """True when ``y`` holds no sample: empty, or every value missing (NaN)."""
+    return not bool(np.isfinite(np.asarray(y, dtype=float)).any())
+
 
 # ----------------------------------------------------------------------------- signals
 def lowpass(t, p, cutoff_hz: float = LOWPASS_HZ, order: int = LOWPASS_ORDER) -> np.ndarray:
     """Zero-phase Butterworth low-pass (scipy.signal.butter + filtfilt) of ``p`` sampled at
     the uniform times ``t`` [s]. NaN (missing) samples are taken as 0 first. Returned
     unchanged when the cut-off is at or above the Nyquist frequency or the signal is too
-    short for filtfilt's padding."""
+    short for filtfilt's padding; a signal with no sample (:func:`no_samples`) is returned
+    as it is (all missing: there is nothing to filter)."""
     t = np.asarray(t, dtype=float)
+    if no_samples(p):
+        return np.asarray(p, dtype=float).copy()
     p = np.nan_to_num(np.asarray(p, dtype=float), nan=0.0)
     if t.size < 2:
         return p.copy()
@@ -50,7 +65,10 @@ def lowpass(t, p, cutoff_hz: float = LOWPASS_HZ, order: int = LOWPASS_ORDER) -> 
 
 def band_fraction(T, P, T_ref, lo_ref, hi_ref, window) -> dict:
     """Fraction of the samples (T, P) with T in ``window`` whose P lies in [lo, hi], the
-    band interpolated linearly onto T. Only samples inside the reference's T range count."""
+    band interpolated linearly onto T. Only samples inside the reference's T range count.
+    None (with :data:`NO_SAMPLES`) for a signal without a sample."""
+    if no_samples(P):
+        return {"fraction": None, "n_used": 0, "covered_T": None, "reason": NO_SAMPLES}
     T = np.asarray(T, dtype=float)
     P = np.nan_to_num(np.asarray(P, dtype=float), nan=0.0)
     sel = (T >= window[0]) & (T <= window[1]) & (T >= T_ref[0]) & (T <= T_ref[-1])
@@ -72,7 +90,10 @@ def band_fraction(T, P, T_ref, lo_ref, hi_ref, window) -> dict:
 
 def first_peak(x, y, onset_level: float, window: float) -> dict:
     """The first impact: onset = first x with y > ``onset_level``; peak = largest y within
-    ``window`` of the onset (x is time, either axis)."""
+    ``window`` of the onset (x is time, either axis); all None (with :data:`NO_SAMPLES`) for
+    a signal without a sample."""
+    if no_samples(y):
+        return {"onset": None, "peak": None, "peak_time": None, "reason": NO_SAMPLES}
     x = np.asarray(x, dtype=float)
     y = np.nan_to_num(np.asarray(y, dtype=float), nan=0.0)
     above = np.flatnonzero(y > onset_level)
@@ -90,8 +111,9 @@ def first_peak(x, y, onset_level: float, window: float) -> dict:
 
 def impulse(x, y, start: float | None, window: float) -> float | None:
     """Trapezoidal integral of y dx over [start, start + window]; None without a start or
-    when the signal ends before start + window (an incomplete impulse is not reported)."""
-    if start is None:
+    when the signal ends before start + window (an incomplete impulse is not reported), or
+    has no sample."""
+    if start is None or no_samples(y):
         return None
     x = np.asarray(x, dtype=float)
     y = np.nan_to_num(np.asarray(y, dtype=float), nan=0.0)
@@ -103,7 +125,10 @@ def impulse(x, y, start: float | None, window: float) -> float | None:
 
 
 def peak(x, y, window) -> dict:
-    """Largest y with x in ``window`` and its x."""
+    """Largest y with x in ``window`` and its x; None (with :data:`NO_SAMPLES`) for a signal
+    without a sample."""
+    if no_samples(y):
+        return {"peak": None, "peak_time": None, "reason": NO_SAMPLES}
     x = np.asarray(x, dtype=float)
     y = np.nan_to_num(np.asarray(y, dtype=float), nan=0.0)
     sel = (x >= window[0]) & (x <= window[1])
@@ -114,7 +139,10 @@ def peak(x, y, window) -> dict:
 
 
 def window_mean(x, y, window) -> float | None:
-    """Mean of y over the samples with x in ``window`` (None if there are none)."""
+    """Mean of y over the samples with x in ``window`` (None if there are none, or the signal
+    has no sample at all)."""
+    if no_samples(y):
+        return None
     x = np.asarray(x, dtype=float)
     y = np.nan_to_num(np.asarray(y, dtype=float), nan=0.0)
     sel = (x >= window[0]) & (x <= window[1])

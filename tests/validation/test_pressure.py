@@ -60,8 +60,11 @@ def test_band_fraction_inside_outside_and_missing_as_zero():
     sel = (T >= 2.0) & (T <= 7.0)
     assert bf["fraction"] == pytest.approx(np.mean(T[sel] < 4.5))
     assert bf["covered_T"] == [2.0, 7.0]
-    P2 = np.full_like(T, np.nan)  # a dry sensor reads 0: inside a band around 0
-    assert PM.band_fraction(T, P2, Tr, lo, hi, (2.0, 7.0))["fraction"] == 1.0
+    P2 = np.where(T < 4.5, np.nan, 1.0)  # dry at first: missing reads 0, inside the band
+    assert PM.band_fraction(T, P2, Tr, lo, hi, (2.0, 7.0))["fraction"] == bf["fraction"]
+    P3 = np.full_like(T, np.nan)  # no sample at all (issue 30): no fraction, not 1.0
+    none = PM.band_fraction(T, P3, Tr, lo, hi, (2.0, 7.0))
+    assert none["fraction"] is None and none["reason"] == PM.NO_SAMPLES
     assert PM.band_fraction(T[:100], P[:100], Tr, lo, hi, (2.0, 7.0))["fraction"] is None
 
 

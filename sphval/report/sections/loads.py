@@ -112,7 +112,9 @@ def render(ctx: Context) -> str:
             f"probe is read h into the fluid; the wall sensor on the face, extrapolated with "
             f"the hydrostatic and the fluid's acceleration term; the wall sensor (g) on the "
             f"face with the hydrostatic term only (Adami et al.'s form for a fixed wall, the "
-            f"pressure their wall model applies).</p>"
+            f"pressure their wall model applies). A dash is a value the run does not have: a "
+            f"sensor with no sample at all (every one missing, no fluid in its support) has "
+            f"no peak and no band fraction, never one computed from zeros.</p>"
             + _table(runs, ctx.axes) + _peak_figure(ctx, runs))
 
 

@@ -233,6 +233,14 @@ def _status(run: Run) -> str:
     return f'<span class="failed" title="{esc(run.reason or "")}">failed</span>'
 
 
+def _missing_cell(fraction) -> str:
+    """The missing-samples cell; a sensor with no sample at all says that it has no metrics
+    (its band fraction, peak and impulse are None: sphval.validation.pressure.NO_SAMPLES)."""
+    if fraction is not None and fraction >= 1.0:
+        return '<span class="failed">100 % – no samples, no metrics</span>'
+    return num(fraction, ".1%")
+
+
 def _lobovsky_table(runs: list[Run]) -> str:
     t = Table(["run", "key", "scheme", "dx [m]", "status", "signal", "band fraction", "T covered",
                "onset T", "peak P", "peak T", "impulse", "missing"], left=(0, 1, 2, 4, 5))
@@ -255,9 +263,11 @@ def _lobovsky_table(runs: list[Run]) -> str:
                    num(r.dx, ".4g"), _status(r), kind,
                    num(m["band"]["fraction"], ".3f", m["band"].get("reason")),
                    f"{cov[0]:.2f}-{cov[1]:.2f}" if cov else "–",
-                   num(m.get("onset"), ".3f", m.get("reason")), num(m.get("peak"), ".3f"),
-                   num(m.get("peak_time"), ".3f"), num(m.get("impulse"), ".3f"),
-                   num(s2.get("missing_fraction"), ".1%")])
+                   num(m.get("onset"), ".3f", m.get("reason")),
+                   num(m.get("peak"), ".3f", m.get("reason")),
+                   num(m.get("peak_time"), ".3f", m.get("reason")),
+                   num(m.get("impulse"), ".3f", m.get("reason")),
+                   _missing_cell(s2.get("missing_fraction"))])
     return t.html()
 
 
@@ -270,7 +280,8 @@ def _lobovsky_other_table(runs: list[Run]) -> str:
             if s is None:
                 continue
             t.row([esc(r.label), esc(_variant(r)), num(r.dx, ".4g"), k,
-                   num(s["raw"].get("peak"), ".3f"), num(s["filtered"].get("peak"), ".3f"),
+                   num(s["raw"].get("peak"), ".3f", s["raw"].get("reason")),
+                   num(s["filtered"].get("peak"), ".3f", s["filtered"].get("reason")),
                    num(s["experiment"].get("peak"), ".3f"), num(s["raw"].get("peak_time"), ".3f"),
                    num(s["filtered"].get("peak_time"), ".3f"),
                    num(s["experiment"].get("peak_time"), ".3f")])
@@ -288,7 +299,8 @@ def _spheric_table(runs: list[Run]) -> str:
                 m = s[kind]
                 t.row([esc(r.label), f'<span class="mono">{esc(r.key)}</span>',
                        esc(_variant(r)), num(r.dx, ".4g"), name, kind,
-                       num(m.get("onset"), ".3f", m.get("reason")), num(m.get("peak"), ".0f"),
+                       num(m.get("onset"), ".3f", m.get("reason")),
+                       num(m.get("peak"), ".0f", m.get("reason")),
                        num(m.get("peak_time"), ".3f"),
                        num(m.get("quasi_steady_mean"), ".0f", m.get("quasi_steady_reason"))])
         for name, m in (b.get("levels") or {}).items():

@@ -71,7 +71,7 @@ def compare_frame(cfg: dict, frame: pd.DataFrame) -> dict:
             continue
         raw = frame[col].to_numpy(dtype=float)
         block: dict[str, Any] = {"missing_fraction": float(np.mean(~np.isfinite(raw)))}
-        signals = {"raw": impact_pressure(np.nan_to_num(raw, nan=0.0), rho0, H, g),
+        signals = {"raw": impact_pressure(raw, rho0, H, g),  # missing as NaN: see pressure.py
                    "filtered": impact_pressure(lowpass(t, raw), rho0, H, g)}
         for kind, wall in sensors.wall_signals(frame, col, block).items():  # read on the face
             signals[kind] = impact_pressure(wall, rho0, H, g)

@@ -35,10 +35,12 @@ from .base import (
 )
 
 __all__ = ["conventions", "case_sensors", "case_levels", "compare_probes_of", "differences", "find_level",
-           "find_sensor", "head_lines", "declared_pressure", "register_convention", "unclaimed"]
+           "find_sensor", "head_lines", "declared_pressure", "missing_fraction",
+           "register_convention", "unclaimed"]
 
 _COMMON_HEAD = {
-    "missing": "missing samples (dry sensor) count as gauge pressure 0",
+    "missing": ("missing samples (dry sensor) count as gauge pressure 0; a signal with no "
+                "sample at all (100 % missing) has no metrics (None, with the reason)"),
     "filter": (f"raw and low-pass side by side: 'filtered' is a zero-phase {LOWPASS_ORDER}th-order "
                f"Butterworth at {LOWPASS_HZ:g} Hz (scipy filtfilt); the experiment is never filtered"),
 }
@@ -171,14 +173,22 @@ def wall_sensor_column(point_column: str, estimator: str = "wall") -> str:
 
 def wall_signal(frame: pd.DataFrame, point_column: str, block: dict, estimator: str = "wall"):
     """The wall-sensor reading (``estimator``: see :data:`WALL_SENSOR_PREFIXES`) of the probe in
-    ``point_column`` [Pa] with missing samples as 0 (a dry sensor reads gauge pressure 0),
-    its missing fraction recorded in ``block``; None where the run has no such column."""
+    ``point_column`` [Pa], missing samples NaN (the metrics of :mod:`sphval.validation.pressure`
+    count them as gauge pressure 0, and give None for a signal with none at all), its missing
+    fraction recorded in ``block``; None where the run has no such column."""
     col = wall_sensor_column(point_column, estimator)
     if col not in frame.columns:
         return None
     wall = frame[col].to_numpy(dtype=float)
-    block["wall_missing_fraction"] = float(np.mean(~np.isfinite(wall)))
-    return np.nan_to_num(wall, nan=0.0)
+    block["wall_missing_fraction"] = missing_fraction(wall)
+    return wall
+
+
+def missing_fraction(values) -> float | None:
+    """The fraction of missing (NaN) samples of a probe's column; None for a column without
+    rows (no fraction of nothing)."""
+    values = np.asarray(values, dtype=float)
+    return float(np.mean(~np.isfinite(values))) if values.size else None
 
 
 def wall_signals(frame: pd.DataFrame, point_column: str, block: dict) -> dict:

@@ -18,7 +18,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..pressure import first_peak, lowpass, rms_difference, window_mean
+from ..pressure import (
+    NO_SAMPLES,
+    first_peak,
+    lowpass,
+    no_samples,
+    rms_difference,
+    window_mean,
+)
 from ..reference import load_reference
 from . import sensors
 from .base import RunInput, Target, declaring_case
@@ -76,7 +83,7 @@ def compare_frame(cfg: dict, frame: pd.DataFrame) -> dict:
         block["experiment"] = {"reference": f"spheric-{name}", "citation": ref.source,
                                **first_peak(ref.x, ref.y, ONSET_PA, IMPACT_WINDOW_S),
                                "quasi_steady_mean": window_mean(ref.x, ref.y, QUASI_STEADY_S)}
-        signals = [("raw", np.nan_to_num(raw, nan=0.0)), ("filtered", lowpass(t, raw))]
+        signals = [("raw", raw), ("filtered", lowpass(t, raw))]  # missing as NaN: see pressure.py
         signals += list(sensors.wall_signals(frame, col, block).items())  # read on the face
         for kind, p in signals:
             qs = window_mean(t, p, QUASI_STEADY_S) if t[-1] >= QUASI_STEADY_S[1] - 1e-9 else None
@@ -84,7 +91,8 @@ def compare_frame(cfg: dict, frame: pd.DataFrame) -> dict:
                            "quasi_steady_mean": qs}
             if qs is None:
                 block[kind]["quasi_steady_reason"] = (
-                    f"run ends at t = {t[-1]:.3g} s, before {QUASI_STEADY_S[1]} s")
+                    NO_SAMPLES if no_samples(p)
+                    else f"run ends at t = {t[-1]:.3g} s, before {QUASI_STEADY_S[1]} s")
             sensors.differences(block[kind], block["experiment"], ("peak", "peak_time", "onset", "quasi_steady_mean"))
         out["sensors"][name] = block
     for name, at in experiment_levels().items():
