@@ -132,11 +132,12 @@ class RunCheckpoint:
         self.keep = keep
         self.what = what or str(self.folder)
         self.loop: LoopState | None = None
-        if self.folder.exists() and not self.folder.is_dir():
-            raise CheckpointError(f"{str(self.folder)!r} exists and is not a checkpoint folder")
         try:
+            if self.folder.exists() and not self.folder.is_dir():
+                raise CheckpointError(f"{str(self.folder)!r} exists and is not a checkpoint "
+                                      "folder")
             if resume:
-                self.loop = self._load()
+                self.loop = self._load(check_writer=resume is True)
             elif self.file.exists():
                 self._refuse_overwrite()
         except CheckpointError as exc:
@@ -155,13 +156,15 @@ class RunCheckpoint:
                               f"{str(self.folder)!r}; continue it with --resume, or remove "
                               "that folder to start again")
 
-    def _load(self) -> LoopState:
+    def _load(self, check_writer: bool) -> LoopState:
+        """The checkpoint's loop state, verified (``check_writer``: refuse one whose
+        writer is a live process on this host; a sweep's claim on the run excludes that)."""
         if not self.file.exists():
             raise CheckpointError(f"no checkpoint to resume for {self.what} (none in "
                                   f"{str(self.folder)!r})")
         header = read_header(self.file)
         pid = header.get("pid")
-        if header.get("host") == socket.gethostname() and _pid_alive(pid):
+        if check_writer and header.get("host") == socket.gethostname() and _pid_alive(pid):
             raise CheckpointError(f"the run that writes the checkpoint in {str(self.folder)!r} "
                                   f"is still running (pid {pid})")
         _, loop = read_checkpoint(self.file, self.identity, self.cfg)
@@ -171,10 +174,6 @@ class RunCheckpoint:
                 raise CheckpointError(f"checkpoint in {str(self.folder)!r} cannot be resumed: "
                                       f"its snapshot {name} is missing or changed")
         return loop
-
-    @property
-    def resumed_step(self) -> int | None:
-        return None if self.loop is None else int(self.loop.state.step)
 
     def start(self, building: Path, vtk_times: dict) -> Checkpoints:
         """The solver's :class:`Checkpoints` for a run built in ``building``: a resumed

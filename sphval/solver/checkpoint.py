@@ -216,7 +216,7 @@ class Checkpoints:
 
     def __post_init__(self):
         self.path = Path(self.path)
-        check_interval(self.interval_s)
+        self.interval_s = check_interval(self.interval_s)
         if self.resume is not None:
             self.written = self.resume.written
             self.resumed_from = list(self.resume.resumed_from) + [self.resume.state.step]
