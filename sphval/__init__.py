@@ -19,7 +19,7 @@ import types
 
 __version__ = "0.1.0"
 
-_API = ("Results", "Run", "Snapshot", "SphvalError", "Sweep", "compare", "load_run",
+_API = ("FailedRunError", "Results", "Run", "Snapshot", "SphvalError", "Sweep", "compare", "load_run",
         "plot_front", "plot_sensor", "plot_snapshot", "report", "run", "sweep")
 
 __all__ = ["__version__", *_API]

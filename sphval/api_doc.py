@@ -1,4 +1,5 @@
-"""The API reference page, ``docs/api.md``, generated from the docstrings of :mod:`sphval.api`.
+"""The API reference page, ``docs/api.md``, generated from the docstrings of :mod:`sphval.api`
+(the package ``sphval/api/``).
 
 ``python -m sphval.api_doc > docs/api.md`` rewrites the page; a test checks that the
 committed page is what this module generates, and :func:`missing_docstrings` lists every
@@ -15,8 +16,9 @@ from . import api
 
 INTRO = """# The Python API
 
-Generated from the docstrings of `sphval/api.py` by `python -m sphval.api_doc > docs/api.md`
-(a test fails when this page and the docstrings differ). Every name is importable from
+Generated from the docstrings of the package `sphval/api/` by
+`python -m sphval.api_doc > docs/api.md` (a test fails when this page and the docstrings
+differ). Every name is importable from
 `sphval` itself (`sphval.run`, `sphval.Results`, ...). The run directory the functions read
 and write is described in [run-format.md](run-format.md); runnable examples are in
 `examples/` (percent-cell scripts that Jupyter and VS Code open as notebooks).

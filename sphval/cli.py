@@ -56,14 +56,21 @@ def cmd_run(args) -> int:
     for key, value in (("kernel", args.kernel), ("cs", args.cs), ("t_end", args.t_end)):
         if value is not None:
             overrides[key] = value
-    run = api.run(args.case, dx=args.dx, out=args.out, replace=args.replace,
-                  scheme=args.scheme, backend=args.backend, threads=args.threads,
-                  max_particles=getattr(args, "max_particles", None), progress=None,
-                  compare=False, **overrides)
+    try:
+        run = api.run(args.case, dx=args.dx, out=args.out, replace=args.replace,
+                      scheme=args.scheme, backend=args.backend, threads=args.threads,
+                      max_particles=getattr(args, "max_particles", None), progress=None,
+                      compare=False, resume=args.resume, checkpoint_s=args.checkpoint_s,
+                      **overrides)
+    except api.FailedRunError as exc:  # --replace whose new run failed: the earlier run is kept
+        print(f"sphval: run failed: {exc}", file=sys.stderr)
+        return 1
     cfg, meta, out = run.config, run.meta, run.path
+    resumed = ((meta.get("execution") or {}).get("checkpoints") or {}).get("resumed_from_step")
     print(f"{cfg['case']}: {meta['status']} - {meta['n_fluid']} fluid + {meta['n_wall']} wall particles, "
           f"{meta['n_steps']} steps in {meta['wall_time_s']:.1f} s "
-          f"({meta['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s) -> {args.out}")
+          f"({meta['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s) -> {args.out}"
+          + (f" (resumed at step {resumed[-1]})" if resumed else ""))
     if meta["status"] != "completed":
         print(f"run failed: {meta['reason']}", file=sys.stderr)
         return 1  # a failed run's numbers are not results: no comparison table
@@ -111,13 +118,19 @@ def cmd_list(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    """``sphval compare``: verify the run, then compare it. Exit status 0 for a completed
+    run, 1 for a failed run (said first; with ``--show-failed`` its table follows, headed by
+    the failure), 2 for a run that does not verify or a bad reference."""
     try:
-        metrics = api.compare(args.run_dir, args.reference)
+        metrics = api.compare(args.run_dir, args.reference, show_failed=args.show_failed)
+    except api.FailedRunError as exc:
+        print(f"sphval compare: {exc}", file=sys.stderr)
+        return 1
     except api.SphvalError as exc:
         print(f"sphval compare: error: {exc}", file=sys.stderr)
         return 2
     print(format_table(metrics))
-    return 0
+    return 0 if metrics.get("status") == "completed" else 1
 
 
 def cmd_bench(args) -> int:
@@ -205,6 +218,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output directory: new or empty (it appears only when the run is complete)")
     r.add_argument("--replace", action="store_true",
                    help="replace the earlier run in --out (only a folder holding a sphval run)")
+    r.add_argument("--resume", action="store_true",
+                   help="continue the interrupted run of --out from its last checkpoint "
+                        "(the same case and settings; docs/run-format.md)")
+    r.add_argument("--checkpoint-s", type=float, dest="checkpoint_s", default=None,
+                   metavar="SECONDS",
+                   help="wall seconds between checkpoints (default: SPHVAL_CHECKPOINT_S, "
+                        "else 300; 0 = never)")
     add_max_particles(r)
     _execution_options(r)
     r.set_defaults(func=cmd_run)
@@ -215,6 +235,9 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="compare a finished run with the reference data")
     c.add_argument("run_dir")
     c.add_argument("--reference", help="one reference series (default: all applicable)")
+    c.add_argument("--show-failed", action="store_true", dest="show_failed",
+                   help="compare a failed run anyway: its table is headed by the failure "
+                        "(exit status 1 all the same)")
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="time full steps (particle-steps/s, peak memory)")
@@ -269,7 +292,8 @@ def _one_line(exc: BaseException) -> str:
 _INTERRUPTED = {
     "cmd_sweep": "unfinished runs stay pending",
     "cmd_check": "unfinished runs stay pending",
-    "cmd_run": "no run directory was written (an earlier one given to --replace is kept)",
+    "cmd_run": "no run directory was written (an earlier one given to --replace is kept; "
+               "a checkpoint written before the interrupt continues it with --resume)",
     "cmd_report": "the last complete report is kept",
     "cmd_analyse": "metrics recomputed so far are kept; run analyse again for the rest",
 }

@@ -11,6 +11,8 @@ Layout under the results folder (``results/`` by default)::
     runs/<key>.partial-<host>-<pid>  a run being written (never read)
     experiments/<name>.json  the keys and labels of an experiment's runs, in file order
     index.csv                every finished run: labels, parameters, metrics, cost
+                             (written by sweeps for people; the readers, sphval.Results,
+                             rebuild it from the verified runs: ResultStore.index_frame)
 
 The key is the first 16 hex digits of sha256 over the canonical JSON of
 ``cfg.to_dict()`` (sorted keys), ``sphval.__version__`` and :data:`SOLVER_SCHEMA`.
