@@ -18,7 +18,7 @@ from ..harness.cli import UsageError, add_max_particles
 from ..io.atomic import OutputError, os_error_message
 from ..io.rundir import RunDirError
 from ..solver.config import ConfigError
-from ..solver.execution import DEFAULT_BACKEND, Execution
+from ..solver.execution import check_execution as solver_check_execution
 from ..solver.geometry import ParticleLimitError
 from ..validation.reference import ReferenceMismatchError, UnknownReferenceError
 
@@ -101,7 +101,8 @@ def check_flag(name: str, value: Any, none_ok: bool = False) -> None:
 
 
 def check_execution(backend: Any, threads: Any) -> None:
-    """``backend`` and ``threads`` as the command line checks ``--backend`` and
-    ``--threads``, before anything is written (None: the environment's, checked by the run)."""
+    """``backend`` and ``threads`` (None: ``SPHVAL_BACKEND``, ``SPHVAL_THREADS``) checked as
+    the command line checks them (:func:`sphval.solver.execution.check_execution`), before
+    anything is written; :class:`SphvalError` with its message."""
     with input_errors():
-        Execution(DEFAULT_BACKEND if backend is None else backend, 0 if threads is None else threads)
+        solver_check_execution(backend, threads)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..io.atomic import OutputError, check_slug, prepare_dir
+from ..io.rundir import RunDirError
 from ..solver.bounds import argtype, check_optional
 from ..solver.config import ConfigError
 from ..solver.execution import check_execution
@@ -164,7 +165,9 @@ def cmd_check(args) -> int:
 
 def check_swept(results, name: str) -> Path:
     """The results folder, after checking that experiment ``name`` was swept into it (its
-    manifest ``experiments/NAME.json`` is there); OutputError naming what was swept there."""
+    manifest ``experiments/NAME.json`` is there); OutputError naming what was swept there,
+    or naming the manifest when it is broken (:meth:`ResultStore.manifest`: not an empty
+    experiment)."""
     check_slug("report", name)
     results = _results_dir(results, create=False)
     manifest = results / "experiments" / f"{name}.json"
@@ -173,6 +176,10 @@ def check_swept(results, name: str) -> Path:
             if (results / "experiments").is_dir() else []
         raise OutputError(f"no experiment {name!r} in {str(results)!r} (swept there: "
                           f"{', '.join(swept) or 'none'}); run `sphval sweep {name}` first")
+    try:
+        ResultStore(results).manifest(name)
+    except RunDirError as exc:
+        raise OutputError(f"{exc}; sweep {name!r} again to rewrite it") from None
     return results
 
 

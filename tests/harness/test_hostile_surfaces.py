@@ -345,6 +345,16 @@ def _(env):
         assert "e.json" in message and reason in message, message
 
 
+@case("s4-report-of-a-broken-manifest-is-refused")
+def _(env):
+    res = _cache(env)
+    (res / "experiments" / "e.json").write_text('{"name": "e", "runs": "all of them"}')
+    env.freeze()
+    r = cli("report", "e", "--results", res, "--out", env.tmp / "rep")
+    one_line(r, 2, "e.json", "no list of runs", "sweep 'e' again")
+    env.unchanged()  # no report folder
+
+
 @case("s4-a-corrupt-run-is-named-not-dropped")
 def _(env):
     res = _cache(env)
