@@ -246,9 +246,10 @@ class NumbaBackend:
         X = np.empty((dim, n))
         U = np.empty((dim, n))
         rho = np.empty(n)
-        R.gather_vector(np.ascontiguousarray(position), order, X)
-        R.gather_vector(np.ascontiguousarray(vel_w), order, U)
-        R.gather_scalar(np.ascontiguousarray(rho_w), order, rho)
+        rho_w = np.ascontiguousarray(rho_w)
+        spare = np.empty(n)  # gather_state's P/rho^2 slot: the first pass needs no pressure
+        R.gather_state(np.ascontiguousarray(position), np.ascontiguousarray(vel_w), rho_w,
+                       rho_w, rho_w, order, X, U, rho, spare, spare, False)
         mass = self._mass_of(pairs)
         volume = mass / rho  # m/rho^n, internal order: delta-SPH's and the strain rate's
         uniform_volume = bool(np.all(volume == volume[0]))
@@ -274,8 +275,7 @@ class NumbaBackend:
         p_over_rho2 = pressure / (dens * dens)
         rho = np.empty(n)
         pr2 = np.empty(n)
-        R.gather_scalar(np.ascontiguousarray(dens), order, rho)
-        R.gather_scalar(p_over_rho2, order, pr2)
+        R.gather_scalars(np.ascontiguousarray(dens), p_over_rho2, order, rho, pr2)
         acc = np.empty((dim, n))
         t = self.clock.add("per-particle", t)
         R.force_pass(pairs.row_start, len_in, nbr_in, X, U, rho, pr2, mass, self.uniform_mass,

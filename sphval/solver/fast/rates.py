@@ -345,3 +345,12 @@ def gather_vector(src, order, out):
 def gather_scalar(src, order, out):
     for k in prange(src.shape[0]):
         out[k] = src[order[k]]
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def gather_scalars(src_a, src_b, order, out_a, out_b):
+    """Two internal-order copies in one parallel region: out_x[k] = src_x[order[k]]."""
+    for k in prange(src_a.shape[0]):
+        o = order[k]
+        out_a[k] = src_a[o]
+        out_b[k] = src_b[o]
