@@ -67,6 +67,7 @@ from .errors import ConfigError
 FORMAT = 1  # bump when LoopState or the file layout changes
 MAGIC = b"SPHVAL-CHECKPOINT\n"
 DEFAULT_INTERVAL_S = 300.0  # wall seconds between checkpoints (0: never)
+COST_FACTOR = 50.0  # a checkpoint waits at least this many times the last one's write time
 MAX_HEADER_BYTES = 1 << 16
 
 
@@ -194,8 +195,11 @@ def mismatch(header: dict, expected: dict, cfg=None) -> str | None:
 class Checkpoints:
     """When and where the loop is checkpointed, and the state it resumes from.
 
-    ``interval_s``: wall seconds between checkpoints (0: never); ``every_steps``: also
-    one every N steps (a test hook; 0: off). ``identity``: the header fields
+    ``interval_s``: wall seconds between checkpoints (0: never), and at least
+    :data:`COST_FACTOR` times the seconds the last one took to write, so that writing
+    costs at most 2 % of the run however large its state (~184 bytes a particle, written
+    at ~1 us a particle: 0.1 s for 80,000 particles); ``every_steps``: also one every N
+    steps (a test hook; 0: off). ``identity``: the header fields
     (:func:`identity`). ``resume``: the :class:`LoopState` to continue from (None: start
     at t = 0). ``before_save()``: called before each checkpoint is written; what it
     returns is saved as ``LoopState.extra``. ``after_save(loop)``: called once it is on
@@ -212,6 +216,7 @@ class Checkpoints:
     written: int = 0
     resumed_from: list = field(default_factory=list)
     save_s: float = 0.0  # wall seconds spent writing checkpoints in this process
+    last_save_s: float = 0.0  # ... the last one
     _last: float = field(default_factory=time.perf_counter)
 
     def __post_init__(self):
@@ -225,7 +230,8 @@ class Checkpoints:
         """True when the step that ends at ``step`` is to be checkpointed."""
         if self.every_steps and step % self.every_steps == 0:
             return True
-        return self.interval_s > 0 and time.perf_counter() - self._last >= self.interval_s
+        wait = max(self.interval_s, COST_FACTOR * self.last_save_s)
+        return self.interval_s > 0 and time.perf_counter() - self._last >= wait
 
     def save(self, loop: LoopState) -> None:
         t = time.perf_counter()
@@ -237,7 +243,8 @@ class Checkpoints:
         if self.after_save is not None:
             self.after_save(loop)
         self._last = time.perf_counter()
-        self.save_s += self._last - t
+        self.last_save_s = self._last - t
+        self.save_s += self.last_save_s
 
     def record(self) -> dict:
         """What meta.json's ``execution`` holds under ``checkpoints`` (not physics)."""

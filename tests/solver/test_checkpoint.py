@@ -168,3 +168,18 @@ def test_unpickler_refuses_anything_but_arrays_and_sphval_classes(tmp_path):
 def test_checkpoint_interval_bounds(tmp_path, value):
     with pytest.raises(ck.ConfigError, match="checkpoint interval"):
         Checkpoints(tmp_path / "x", {}, interval_s=value)
+
+
+def test_the_next_checkpoint_waits_fifty_times_the_last_write(tmp_path):
+    """Writing costs at most 2 % of the loop however large the state: the interval is at
+    least COST_FACTOR x the last write's seconds (the clock is set, not waited for)."""
+    cps = Checkpoints(tmp_path / "x", {}, interval_s=1.0)
+    cps.last_save_s = 0.5  # a large state: 0.5 s to write
+    now = ck.time.perf_counter()
+    cps._last = now - 10.0  # past the interval, not past 50 x 0.5 s
+    assert not cps.due(1)
+    cps._last = now - 26.0
+    assert cps.due(1)
+    assert ck.COST_FACTOR * 0.02 == 1.0  # 1 / 50 = 2 %
+    assert not Checkpoints(tmp_path / "y", {}, interval_s=0).due(1)  # 0: never
+    assert Checkpoints(tmp_path / "z", {}, interval_s=0, every_steps=3).due(6)
