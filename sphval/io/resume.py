@@ -136,7 +136,9 @@ class RunCheckpoint:
             if self.folder.exists() and not self.folder.is_dir():
                 raise CheckpointError(f"{str(self.folder)!r} exists and is not a checkpoint "
                                       "folder")
-            if resume:
+            if resume == "auto" and not self.file.exists():
+                pass  # a sweep's run with nothing to resume simply starts (no message)
+            elif resume:
                 self.loop = self._load(check_writer=resume is True)
             elif self.file.exists():
                 self._refuse_overwrite()
