@@ -280,7 +280,12 @@ def best_time_shift(
     k = int(np.argmin(scores))
     step = grid[1] - grid[0]
     a, b = max(lo, grid[k] - step), min(hi, grid[k] + step)
-    res = minimize_scalar(lambda s: rms_at(s)[0], bounds=(a, b), method="bounded",
+    # Brent's bounded search compares objective values: an infinite RMS (too few points
+    # covered near the scan's edge) gives inf - inf there. A finite penalty above every
+    # scanned RMS keeps the search on covered shifts; it is never the answer (res.fun must
+    # beat the best scanned RMS below)
+    penalty = 2.0 * float(np.max(scores[np.isfinite(scores)])) + 1.0
+    res = minimize_scalar(lambda s: min(rms_at(s)[0], penalty), bounds=(a, b), method="bounded",
                           options={"xatol": 1e-6})
     shift = float(res.x) if np.isfinite(res.fun) and res.fun <= scores[k] else float(grid[k])
     best, covered, values = rms_at(shift)

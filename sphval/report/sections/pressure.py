@@ -19,7 +19,7 @@ from ...validation.nondim import impact_pressure, impact_time
 from ...validation.pressure import LOWPASS_HZ, LOWPASS_ORDER, lowpass
 from ...validation.reference import LOBOVSKY_H_M, load_reference
 from ..data import Run
-from ..figures.common import FigureWriter, style
+from ..figures.common import FigureWriter, no_data, style
 from ..html import Table, esc, figure_html, num
 from .context import Section
 
@@ -202,8 +202,10 @@ def _effects_figure(fw: FigureWriter, runs: list[Run], metrics: list[tuple[str, 
     if len({r.dx for r in runs}) < 2 and len(schemes) < 2:
         return None
     fig, axes = fw.new(1, len(metrics), width=3.4 * len(metrics), height=3.0)
+    drew = False
     for ax, (key, exp_key, ylabel) in zip(axes[0], metrics):
         exp_val = None
+        panel = False
         for i, scheme in enumerate(schemes):
             rs = sorted([r for r in runs if _variant(r) == scheme], key=lambda r: r.dx)
             for suffix, ls in (("", "-"), ("_f", "--")):
@@ -213,6 +215,7 @@ def _effects_figure(fw: FigureWriter, runs: list[Run], metrics: list[tuple[str, 
                 if xs:
                     ax.plot(xs, ys, marker="o", ls=ls, color=style(i)["color"],
                             label=f"{scheme}{' (filtered)' if suffix else ''}")
+                    panel = drew = True
             for r in rs:
                 exp_val = (r.metrics or {}).get("summary", {}).get(exp_key) if exp_key else exp_val
         if exp_val is not None:
@@ -223,7 +226,11 @@ def _effects_figure(fw: FigureWriter, runs: list[Run], metrics: list[tuple[str, 
         ax.minorticks_off()
         ax.set_xlabel("dx [m]")
         ax.set_ylabel(ylabel)
-    axes[0, 0].legend(fontsize=6)
+        if not panel:  # e.g. a sensor without samples in every run: its metric is None
+            no_data(ax, "no run has this value")
+    if not drew:
+        return None
+    next(ax for ax in axes[0] if ax.get_legend_handles_labels()[0]).legend(fontsize=6)
     return fw.save(fig, stem, caption)
 
 
