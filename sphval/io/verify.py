@@ -39,6 +39,7 @@ from ..solver.cases import CASES
 from ..solver.config import FIELDS, SimConfig, check_fields, check_finite
 from ..solver.errors import ConfigError
 from ..solver.fronts import FRONT_ESTIMATORS
+from ..solver.limits import check_derived
 from ..solver.models import REGISTRIES
 from ..solver.setup import _legacy as legacy_config
 from . import rundir
@@ -147,6 +148,7 @@ def verify_config(cfg: dict, where) -> SimConfig:
     try:
         check_finite(config)
         check_fields(config)
+        check_derived(config)
     except ConfigError as exc:
         raise RunDirError(f"{where}: {exc}") from None
     return config

@@ -10,7 +10,7 @@ the range is what it is. :func:`table` is the whole table, in three parts:
   own metadata in :mod:`sphval.solver.config` (written once, beside the field's
   documentation, and checked there by ``check_fields``); this module adds the reason
   (:data:`FIELD_REASONS`); the limits that depend on other fields are
-  :data:`sphval.solver.limits.DERIVED` (checked by ``check_fields`` too);
+  :data:`sphval.solver.limits.DERIVED` (checked by ``setup.validate`` after ``check_fields``);
 * **options** (:data:`OPTIONS`): command-line flags and environment variables that are not
   configuration fields, and the API arguments that take the same values (``max_particles``,
   ``threads``, ``jobs``, ``max_runs``, ``bench``'s ``steps`` and ``repeat``);

@@ -234,29 +234,6 @@ def check_fields(cfg: SimConfig) -> None:
         if "lo" in meta:
             for v in (value if isinstance(value, tuple) else (value,)):
                 _check_range(name, v, meta)
-    from .limits import check_derived  # the limits that depend on other fields
-
-    check_derived(cfg)
-
-
-def check_flow_mach(cfg: SimConfig) -> None:
-    """The Mach bound: the flow's speed scale sqrt(2 g H) (H = max(H1, H2)) over c may not
-    exceed :data:`sphval.solver.eos.FLOW_MACH_LIMIT` (a softer c is not weakly compressible)."""
-    from .eos import FLOW_MACH_LIMIT, flow_speed_scale, mach_number
-
-    depth = max(cfg.column_height, cfg.downstream_depth)
-    scale = flow_speed_scale(cfg.gravity, depth)
-    ma = mach_number(scale, cfg.sound_speed)
-    if ma > FLOW_MACH_LIMIT:
-        if cfg.sound_speed_model == "flow":
-            raise ConfigError(
-                f"sound_speed_flow_factor={cfg.sound_speed_flow_factor:g} breaks the Mach bound: "
-                f"Ma = sqrt(2 g H) / c = {ma:.3g} (allowed <= {FLOW_MACH_LIMIT:g}); allowed "
-                f"sound_speed_flow_factor >= {1.0 / FLOW_MACH_LIMIT:g}")
-        raise ConfigError(
-            f"sound_speed={cfg.sound_speed:.4g} m/s breaks the Mach bound: sqrt(2 g H) = "
-            f"{scale:.3g} m/s for H = {depth:g} m is Ma = {ma:.3g} of it (allowed <= "
-            f"{FLOW_MACH_LIMIT:g}); allowed sound_speed >= {scale / FLOW_MACH_LIMIT:.4g} m/s")
 
 
 def check_consistency(cfg: SimConfig) -> None:
@@ -272,7 +249,6 @@ def check_consistency(cfg: SimConfig) -> None:
         raise ConfigError(f"probe_x={cfg.probe_x} is outside the tank; allowed [0, {cfg.tank_length}]")
     for t in cfg.snapshot_times:
         _check_range("snapshot_times", t, {"lo": 0.0, "hi": cfg.t_end})
-    check_flow_mach(cfg)
     if cfg.column_width > cfg.tank_length:
         raise ConfigError(f"column_width={cfg.column_width} exceeds tank_length={cfg.tank_length}")
     smallest = min([cfg.column_width, cfg.column_height]

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from .errors import ConfigError
+
 
 def pressure_from_density(rho, rho0: float, c: float):
     """Linear weakly-compressible EOS, eq. (15): P = c^2 (rho - rho0)."""
@@ -50,3 +52,21 @@ def sound_speed_for_ratio(ratio: float, gravity: float, depth: float) -> float:
     weakly-compressible codes set c (10-20 is common; TrixiParticles' Lobovsky runs use 50;
     the default 35 m/s is 20 sqrt(g H) for Lobovsky's H = 0.3 m)."""
     return ratio * math.sqrt(gravity * depth)
+
+
+def check_flow_mach(cfg) -> None:
+    """The Mach bound: the flow's speed scale sqrt(2 g H) (H = max(H1, H2)) over c may not
+    exceed :data:`sphval.solver.eos.FLOW_MACH_LIMIT` (a softer c is not weakly compressible)."""
+    depth = max(cfg.column_height, cfg.downstream_depth)
+    scale = flow_speed_scale(cfg.gravity, depth)
+    ma = mach_number(scale, cfg.sound_speed)
+    if ma > FLOW_MACH_LIMIT:
+        if cfg.sound_speed_model == "flow":
+            raise ConfigError(
+                f"sound_speed_flow_factor={cfg.sound_speed_flow_factor:g} breaks the Mach bound: "
+                f"Ma = sqrt(2 g H) / c = {ma:.3g} (allowed <= {FLOW_MACH_LIMIT:g}); allowed "
+                f"sound_speed_flow_factor >= {1.0 / FLOW_MACH_LIMIT:g}")
+        raise ConfigError(
+            f"sound_speed={cfg.sound_speed:.4g} m/s breaks the Mach bound: sqrt(2 g H) = "
+            f"{scale:.3g} m/s for H = {depth:g} m is Ma = {ma:.3g} of it (allowed <= "
+            f"{FLOW_MACH_LIMIT:g}); allowed sound_speed >= {scale / FLOW_MACH_LIMIT:.4g} m/s")

@@ -1,7 +1,7 @@
 """Limits of a configuration field that depend on other fields (a row of the bounds table,
 :mod:`sphval.solver.bounds`, whose maximum is not a constant).
 
-:func:`check_derived` is called by :func:`sphval.solver.config.check_fields`, after every
+:func:`check_derived` is called by :func:`sphval.solver.setup.validate`, after every
 field's own range, so every resolved configuration passes through it. Kept apart from the
 table so that the configuration module and the table do not import each other.
 """

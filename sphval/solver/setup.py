@@ -25,9 +25,10 @@ from .config import (
     check_finite,
     coerce,
 )
-from .eos import sound_speed_for_flow, sound_speed_for_ratio
+from .eos import check_flow_mach, sound_speed_for_flow, sound_speed_for_ratio
 from .errors import ConfigError
 from .fronts import FRONT_ESTIMATORS
+from .limits import check_derived
 from .models import REGISTRIES, canonical_parameters
 from .probes import check_probes
 
@@ -84,8 +85,12 @@ _SOUND_SPEED_RULES = {
 def resolve_sound_speed(values: dict, overrides: dict) -> None:
     """Set ``values['sound_speed']`` from the case where ``sound_speed_model`` computes it
     ('ratio': from H1; 'flow': from the deepest initial water): the sound speed recorded in
-    config.json is the one the run uses. A sound speed given beside such a model is refused
-    (the model would silently replace it)."""
+    config.json is the one the run uses. A sound speed given alone selects 'fixed' (it is the
+    one used); given beside a model that computes it, it is refused (one of them would be
+    silently dropped)."""
+    if "sound_speed" in overrides and "sound_speed_model" not in overrides:
+        values["sound_speed_model"] = "fixed"  # a sound speed given alone is the one used
+        return
     model = values.get("sound_speed_model", FIELDS["sound_speed_model"].default)
     if model not in _SOUND_SPEED_RULES:
         return
@@ -148,8 +153,10 @@ def validate(cfg: SimConfig) -> SimConfig:
         choice(selector, getattr(cfg, selector), registry, hint)
     choice("front_estimator", cfg.front_estimator, FRONT_ESTIMATORS)
     check_fields(cfg)
+    check_derived(cfg)  # the limits that depend on other fields (sphval.solver.limits)
     check_probes(cfg)  # the probe lists parse and every point lies in the tank
     check_consistency(cfg)
+    check_flow_mach(cfg)  # the Mach bound of the sound speed (sphval.solver.eos)
     wall_needs_sums = REGISTRIES["wall_model"][1][cfg.wall_model].compiled == 1
     problem = REGISTRIES["integrator"][1][cfg.integrator].extra.cannot_honour(cfg, wall_needs_sums)
     if problem:  # a setting the selected integrator cannot run (sphval.solver.integrators)

@@ -1035,10 +1035,10 @@ def _(env, monkeypatch):
 def _(env):
     # a real process: pytest would otherwise collect the warnings before they reach stderr.
     # c = 1 m/s blows the run up; the Mach bound refuses it before the run
-    # (sphval.solver.config.check_flow_mach), so this process switches that check off
+    # (sphval.solver.setup.check_flow_mach), so this process switches that check off
     argv = ["run", "dry-bed-1", "--dx", "0.02", "--t-end", "0.05", "--set", "sound_speed=1",
             "--set", "density_error_limit=10", "--out", str(env.tmp / "o")]
-    code = ("import sys, sphval.solver.config as C; C.check_flow_mach = lambda cfg: None; "
+    code = ("import sys, sphval.solver.setup as S; S.check_flow_mach = lambda cfg: None; "
             "from sphval.cli import main; sys.exit(main(sys.argv[1:]))")
     p = subprocess.Popen([sys.executable, "-c", code, *argv],
                          env=dict(os.environ, PYTHONPATH=str(SPHVAL_ROOT)),

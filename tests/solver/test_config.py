@@ -44,7 +44,9 @@ def test_every_ranged_field_rejects_values_outside_its_metadata_range(name):
 # the closed ends of the ranges that the geometry and the run length do not narrow further
 LIMITED = {"dx", "t_end", "column_width", "column_height", "tank_length", "downstream_depth",
            # the obstacle is 3D only and must lie in the tank (sphval.solver.checks)
-           "obstacle_x0", "obstacle_x1", "obstacle_y0", "obstacle_y1", "obstacle_height"}
+           "obstacle_x0", "obstacle_x1", "obstacle_y0", "obstacle_y1", "obstacle_height",
+           # the velocity probe must lie in the tank (config.check_consistency)
+           "probe_x", "probe_y", "probe_z"}
 CLOSED_ENDS = [(name, end) for name in RANGED if name not in LIMITED
                and not isinstance(FIELDS[name].default, tuple)
                for end, is_open in ((FIELDS[name].metadata["lo"], FIELDS[name].metadata.get("lo_open")),
@@ -54,7 +56,10 @@ CLOSED_ENDS = [(name, end) for name in RANGED if name not in LIMITED
 
 @pytest.mark.parametrize(("name", "end"), CLOSED_ENDS)
 def test_the_closed_range_ends_are_accepted(name, end):
-    resolve("dry-bed-1", {"dx": 0.02, name: end})  # raises ConfigError if refused
+    over = {"dx": 0.02, name: end}
+    if name == "h_over_dx":  # at h = 0.5 dx the support holds ~3 lattice sites: the default
+        over["front_min_neighbours"] = 3  # 4 is refused by its derived limit (solver.limits)
+    resolve("dry-bed-1", over)  # raises ConfigError if refused
 
 
 def test_a_three_dimensional_range_applies_in_three_dimensions_only():
