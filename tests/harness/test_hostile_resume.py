@@ -58,7 +58,8 @@ def material(tmp_path_factory) -> Material:
     r = cli("run", *RUN, "--out", root / "ref", "--checkpoint-s", "0")
     assert r.rc == 0, r.err
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("SPHVAL_CHECKPOINT_S", "1e-9")  # a checkpoint at every step
+        mp.setenv("SPHVAL_CHECKPOINT_S", "1e-9")  # a checkpoint at every step:
+        mp.setattr(ck, "COST_FACTOR", 0.0)  # ... not held back by the last one's write time
         mp.setattr(Checkpoints, "save", _interrupt_after(3))
         r = cli("run", *RUN, "--out", root / "cut" / "run")
     assert r.rc == 130 and "--resume" in r.err, r.err
@@ -143,7 +144,8 @@ def test_cR_sweep_after_interrupt_continues_from_the_checkpoint(tmp_path, monkey
     toml.write_text(SWEEP)
     r = cli("sweep", toml, "--results", tmp_path / "ref", "--jobs", "1", "--no-report")
     assert r.rc == 0, r.err
-    monkeypatch.setenv("SPHVAL_CHECKPOINT_S", "1e-9")
+    monkeypatch.setenv("SPHVAL_CHECKPOINT_S", "1e-9")  # a checkpoint at every step
+    monkeypatch.setattr(ck, "COST_FACTOR", 0.0)
     with monkeypatch.context() as mp:
         mp.setattr(Checkpoints, "save", _interrupt_after(4))
         r = cli("sweep", toml, "--results", tmp_path / "res", "--jobs", "1", "--no-report")
