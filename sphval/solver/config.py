@@ -85,10 +85,9 @@ class SimConfig:
     gate_slip: str = _f("free-slip", "the gate's wall condition: 'free-slip' (it slides past the water without dragging it) or 'no-slip' (its lift velocity enters the viscous and strain-rate terms)", one_of=("free-slip", "no-slip"))
 
     # --- time integration -------------------------------------------------------------------
-    integrator: str = _f("leapfrog", "time integrator (kick-drift-kick leapfrog, one force evaluation per step)", one_of=("leapfrog",))
+    integrator: str = _f("leapfrog", "time integrator (see `sphval list`): 'leapfrog' (three neighbour passes a step) or 'staggered' (two: the density and strain rates in one pass at x^{n+1})")
     timestep: str = _f("adaptive", "'adaptive' (CFL, force and viscous limits) or 'fixed'")
     dt: float = _f(5.0e-6, "time step when timestep = 'fixed' [s] (paper: 5e-6 in 2D at dx = 1 mm, 2e-5 in 3D at 0.01 m; the 'paper' scheme scales it with dx)", unit="s", lo=0.0, hi=1.0, lo_open=True)
-    integrator: str = _f("leapfrog", "time integrator (see `sphval list`): 'leapfrog' (three neighbour passes a step) or 'staggered' (two: the density and strain rates in one pass at x^{n+1})")
     cfl: float = _f(0.2, "acoustic CFL number: dt <= cfl h / (c + max|u|)", lo=0.0, hi=1.0, lo_open=True)
     force_cfl: float = _f(0.25, "force limit: dt <= force_cfl sqrt(h / max|a|)", lo=0.0, hi=1.0, lo_open=True)
     viscous_cfl: float = _f(0.125, "viscous limit: dt <= viscous_cfl h^2 / (nu + max nu_t)", lo=0.0, hi=1.0, lo_open=True)

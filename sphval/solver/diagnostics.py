@@ -40,7 +40,7 @@ def probe_velocity(cfg, kernel, position, velocity, volume, n_fluid: int) -> flo
     NaN where the kernel support is mostly empty: sum_b V_b W < 0.5 over all particles b
     (fluid and wall: both fill space), or no fluid particle in the support at all."""
     point = [cfg.probe_x, cfg.probe_y] + ([cfg.probe_z] if cfg.dim == 3 else [])
-    r2 = sum((position[d] - point[d]) ** 2 for d in range(cfg.dim))
+    r2 = np.asarray(sum((position[d] - point[d]) ** 2 for d in range(cfg.dim)))
     near = np.flatnonzero(r2 < (kernel.support * cfg.h) ** 2)
     w = kernel.w(np.sqrt(r2[near]), cfg.h) * volume[near]
     is_fluid = near < n_fluid
@@ -126,7 +126,7 @@ def sample(cfg, kernel, geom, pairs, state, rates, mass, kind, n_fluid: int, ref
                        centreline=0.5 * cfg.tank_width if cfg.dim == 3 else None,
                        bed_level=cfg.downstream_depth)
     fronts = all_fronts(ctx)
-    speed2 = sum(vel[d][:nf] ** 2 for d in range(cfg.dim))
+    speed2 = np.asarray(sum(vel[d][:nf] ** 2 for d in range(cfg.dim)))
     m = mass[:nf]
     row = {
         "t_s": state.t,
