@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import re
 import socket
 import struct
-import threading
-import re
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -30,15 +30,25 @@ from pathlib import Path
 from .. import __version__
 from ..io.atomic import safe_rmtree
 from ..io.rundir import COMPARE_ERROR, METRICS, TIMESERIES, update_marker
+from ..io.runner import collect_warnings, warnings_note
 from ..solver.config import ConfigError
-from ..solver.geometry import ParticleLimitError, check_particle_limit
 from ..solver.execution import Execution, available_cores, env_threads
+from ..solver.geometry import ParticleLimitError, check_particle_limit
 from ..validation.compare import compare_run, ensure_metrics
-from .cache import (COMPLETED, CORRUPT, FAILED, LOCK_REFRESH_S, MARKER, PENDING,
-                    SOLVER_SCHEMA, ResultStore)
+from .cache import (
+    COMPLETED,
+    CORRUPT,
+    FAILED,
+    LOCK_REFRESH_S,
+    MARKER,
+    PENDING,
+    SOLVER_SCHEMA,
+    ResultStore,
+)
 from .cost import Estimate, estimate, particle_limit
 from .experiments import Experiment, RunSpec
-from .progress import SweepProgress, fmt_seconds as _fmt_seconds
+from .progress import SweepProgress
+from .progress import fmt_seconds as _fmt_seconds
 from .workers import _exit_when_orphaned, _terminate_workers, simulate_run
 
 
@@ -171,6 +181,16 @@ class _Result:
         return self._value
 
 
+def _quietly(analysis, run_dir):
+    """``analysis(run_dir)`` with its NumPy/SciPy RuntimeWarnings counted instead of printed
+    (guarantee 6): one ``sphval:`` line names them, with the run's folder."""
+    with collect_warnings() as caught:
+        out = analysis(run_dir)
+    if caught:
+        sys.stderr.write(f"sphval: analysis of {Path(run_dir).name}: {warnings_note(caught)}\n")
+    return out
+
+
 def checkpoint_folder(store: ResultStore, key: str) -> Path:
     """Where the run ``key`` keeps its checkpoint while it runs (:mod:`sphval.io.resume`):
     ``runs/KEY.checkpoint/``. A sweep killed mid-run leaves it; the next sweep's run of that
@@ -205,7 +225,7 @@ def _finish(store: ResultStore, experiment: Experiment, p: Planned, result: dict
 
     def after_move(run_dir):
         if TIMESERIES in files:
-            compare_run(run_dir)
+            _quietly(compare_run, run_dir)
 
     store.store(run.key, files, info, after_move=after_move)
     safe_rmtree(checkpoint_folder(store, run.key), store.runs_dir)  # the run is stored
@@ -418,10 +438,10 @@ def analyse_runs(store: ResultStore, experiment: Experiment, force: bool = False
                 counts["missing"] += 1
                 continue
             if force:
-                compare_run(d)
+                _quietly(compare_run, d)
                 recomputed = True
             else:
-                _, recomputed = ensure_metrics(d)
+                _, recomputed = _quietly(ensure_metrics, d)
         except OSError:
             raise  # a full or read-only disk is the command's error, not the run's
         except Exception as exc:  # an analysis problem is recorded, the run is kept

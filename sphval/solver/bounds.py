@@ -83,6 +83,10 @@ OPTIONS = (
     Bound("steps", int, 1, 100_000,
           "time steps bench times per run; 10^5 steps is a whole 1 mm dam break, and bench "
           "measures throughput, not a run", flags=("bench --steps",)),
+    Bound("checkpoint_s", float, 0.0, 1e7,
+          "wall seconds between a run's checkpoints (0 = never); 10^7 s is four months, longer "
+          "than any run here, so a larger interval is a typo for 'never'",
+          flags=("run --checkpoint-s", "SPHVAL_CHECKPOINT_S")),
     Bound("repeat", int, 1, 100,
           "interleaved repeats of every bench combination (medians are reported); each "
           "repeat runs every combination again, so more than 100 only takes longer",

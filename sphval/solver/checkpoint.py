@@ -258,7 +258,9 @@ def check_interval(value) -> float:
             or not math.isfinite(value) or value < 0:
         raise ConfigError(f"checkpoint interval {value!r} is out of range; allowed a finite "
                           "number of seconds >= 0 (0: never)")
-    return float(value)
+    from .bounds import check  # the one table of bounds (docs/bounds.md)
+
+    return float(check("checkpoint_s", value, "checkpoint interval"))
 
 
 # ----------------------------------------------------------------------------- the file

@@ -335,6 +335,10 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
                             gate_removed_at=gate_removed_at,
                             execution={**execution.to_dict(), "threads": backend.threads,
                                        "jit_s": backend.jit_s,
+                                       # the sources the compiled loops inline, hashed
+                                       # (the Numba cache's key; sphval.solver.fast.source_key)
+                                       **({"source_key": _compiled_source_key()}
+                                          if backend.name == "numba" else {}),
                                        # threading layer and idle-wait settings (speed only)
                                        **({"threading": backend.threading}
                                           if backend.threading else {}),
@@ -375,6 +379,12 @@ def _resume_pass(resume: LoopState, backend):
         raise CheckpointError("the checkpoint's last force pass does not come out the same "
                               "when evaluated again; it cannot be resumed bit for bit")
     return State(end.position, vel, rho, end.t, end.step), pairs, rates
+
+
+def _compiled_source_key() -> str:
+    from .fast.source_key import source_key
+
+    return source_key()
 
 
 def _blow_up(cfg: SimConfig, state: State, nf: int) -> str | None:

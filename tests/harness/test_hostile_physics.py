@@ -328,3 +328,21 @@ def test_hostile_physics(fn, tmp_path, monkeypatch, request):
 def test_corpus_covers_every_class():
     classes = {name.split("-")[0] for name, _ in CASES}
     assert classes == {"p", "m", "k", "w"} and len(CASES) >= 16, classes
+
+
+def test_sweep_analysis_counts_warnings_instead_of_printing_them(tmp_path, capsys):
+    """A numeric edge in a sweep's analysis (here: a RuntimeWarning raised by a stand-in
+    analysis) reaches stderr as one sphval line, not as Python's warning text."""
+    import warnings
+
+    from sphval.harness.sweep import _quietly
+
+    def analysis(run_dir):
+        warnings.warn("invalid value encountered in scalar subtract", RuntimeWarning,
+                      stacklevel=1)
+        return "done"
+
+    assert _quietly(analysis, tmp_path / "runs" / "abc") == "done"
+    err = capsys.readouterr().err
+    assert err.startswith("sphval: analysis of abc: numerical warnings: invalid value")
+    assert "RuntimeWarning" not in err and len(err.strip().splitlines()) == 1
