@@ -38,8 +38,8 @@ from typing import Any
 import pandas as pd
 
 from .. import __version__
-from ..io.atomic import (OutputError, check_slug, ensure_inside, safe_rmtree, write_atomic,
-                        write_bytes, write_text_atomic)
+from ..io.atomic import (OutputError, check_slug, ensure_inside, pid_alive, safe_rmtree,
+                         write_atomic, write_bytes, write_text_atomic)
 from ..io import rundir
 from ..io.rundir import RunDirError
 from ..io.verify import HEADLINE_METRICS, VerifiedRun, crashed_before_files, verify_run
@@ -73,20 +73,6 @@ def run_key(cfg: SimConfig | dict, version: str | None = None,
         "solver_schema": SOLVER_SCHEMA if schema is None else schema,
     }, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(payload.encode("utf-8")).hexdigest()[:16]
-
-
-def _pid_alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 KEY_RE = re.compile(r"[0-9a-f]{16}")
@@ -123,7 +109,7 @@ def _lock_stale(path: Path, text: str | None) -> bool:
         return age > 10.0
     if info.get("host") == _host():
         try:
-            return not _pid_alive(int(info.get("pid")))
+            return not pid_alive(int(info.get("pid")))
         except (TypeError, ValueError):
             return age > 10.0
     return False

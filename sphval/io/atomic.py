@@ -196,3 +196,19 @@ def replace_dir(target, build: Callable[[Path], T], root=None,
         safe_rmtree(tmp, root)
         raise
     return result
+
+
+def pid_alive(pid) -> bool:
+    """True when a process with id ``pid`` (a positive int) exists on this host, this one
+    included; a process of another user counts as alive."""
+    if isinstance(pid, bool) or not isinstance(pid, int) or pid <= 0:
+        return False
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -51,7 +51,7 @@ from ..solver.checkpoint import (
     read_header,
 )
 from ..solver.config import ConfigError
-from .atomic import safe_rmtree
+from .atomic import pid_alive, safe_rmtree
 
 CHECKPOINT_FILE = "loop.ckpt"
 SNAPSHOTS = "snapshots"
@@ -79,6 +79,12 @@ def checkpoint_interval(value=None) -> float:
     return check_interval(value)
 
 
+def _another_alive(pid) -> bool:
+    """A live process other than this one has id ``pid`` (a killed run's pid may have been
+    reused by this very process: that one is not a live writer)."""
+    return pid != os.getpid() and pid_alive(pid)
+
+
 def _sha256(path: Path) -> str:
     digest = hashlib.sha256()
     with open(path, "rb") as fh:
@@ -97,18 +103,6 @@ def _link_or_copy(src: Path, dst: Path) -> None:
     except OSError:
         shutil.copyfile(src, tmp)
     os.replace(tmp, dst)
-
-
-def _pid_alive(pid) -> bool:
-    if not isinstance(pid, int) or pid <= 0 or pid == os.getpid():
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 class RunCheckpoint:
@@ -166,7 +160,7 @@ class RunCheckpoint:
                                   f"{str(self.folder)!r})")
         header = read_header(self.file)
         pid = header.get("pid")
-        if check_writer and header.get("host") == socket.gethostname() and _pid_alive(pid):
+        if check_writer and header.get("host") == socket.gethostname() and _another_alive(pid):
             raise CheckpointError(f"the run that writes the checkpoint in {str(self.folder)!r} "
                                   f"is still running (pid {pid})")
         _, loop = read_checkpoint(self.file, self.identity, self.cfg)
@@ -221,7 +215,7 @@ class RunCheckpoint:
         prefix = f"{name[:-len('.checkpoint')]}.building-{host}-"
         for p in self.folder.parent.glob(f"{prefix}*"):
             pid = p.name[len(prefix):].split("-")[0]
-            if p != building and p.is_dir() and pid.isdigit() and not _pid_alive(int(pid)) \
+            if p != building and p.is_dir() and pid.isdigit() and not _another_alive(int(pid)) \
                     and int(pid) != os.getpid():
                 safe_rmtree(p, self.folder.parent)
 
