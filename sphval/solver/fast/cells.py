@@ -100,25 +100,29 @@ def fluid_order(position, n_fluid, lo, cell, ncell):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, counts):
-    dim, n = X.shape
+def _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, counts, dim_tag):
+    n = X.shape[1]
     for a in prange(n):
         counts[a] = _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a,
-                              counts, 0, False)
+                              counts, 0, False, dim_tag)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, row_start, nbr):
-    dim, n = X.shape
+def _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, row_start, nbr,
+               dim_tag):
+    n = X.shape[1]
     for a in prange(n):
         _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, nbr,
-                  row_start[a], True)
+                  row_start[a], True, dim_tag)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, out, at, write):
-    """Neighbours of internal particle a within the radius; counts, or writes them at ``at``."""
-    dim = X.shape[0]
+def _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, out, at, write,
+              dim_tag):
+    """Neighbours of internal particle a within the radius; counts, or writes them at ``at``.
+    ``dim_tag`` (a tuple of dim zeros) makes the dimension a compile-time constant, as in the
+    passes of :mod:`.rates`: the 2D scan has no z loop or branch left."""
+    dim = len(dim_tag)
     wall_a = a >= n_fluid
     count = 0
     xa0 = X[0, a]
@@ -302,11 +306,12 @@ def build_neighbours(position: np.ndarray, n_fluid: int, radius: float,
     cell_items, cell_start = _counting_sort(keys, int(np.prod(ncell)))
     counts = np.empty(n, dtype=np.int64)
     r2 = radius * radius
-    _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, r2, counts)
+    dim_tag = (0,) * X.shape[0]
+    _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, r2, counts, dim_tag)
     row_start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=row_start[1:])
     nbr = np.empty(int(row_start[-1]), dtype=np.int32)
-    _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, r2, row_start, nbr)
+    _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, r2, row_start, nbr, dim_tag)
     return NeighbourList(row_start, nbr, order, radius, position.copy(), n_builds)
 
 
