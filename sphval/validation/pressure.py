@@ -24,6 +24,7 @@ __all__ = [
     "impulse",
     "lowpass",
     "peak",
+    "range_verdict",
     "rms_difference",
     "window_mean",
 ]
@@ -136,6 +137,23 @@ def peak(x, y, window) -> dict:
         return {"peak": None, "peak_time": None, "reason": f"no sample in {list(window)}"}
     k = np.flatnonzero(sel)[int(np.argmax(y[sel]))]
     return {"peak": float(y[k]), "peak_time": float(x[k]), "reason": None}
+
+
+def range_verdict(value: float | None, lo: float, hi: float) -> dict:
+    """Where ``value`` lies against the range [lo, hi] (an experiment's 2.5-97.5 % spread of
+    a quantity over its repetitions): ``verdict`` "within", "below" or "above", and
+    ``distance`` to the range (0 inside, lo - value below, value - hi above; the units of the
+    range). None for both (with the reason) without a value."""
+    if not lo <= hi:
+        raise ValueError(f"range_verdict: lower end {lo!r} above the upper end {hi!r}")
+    if value is None or not np.isfinite(value):
+        return {"verdict": None, "distance": None, "reason": "no value to score"}
+    value = float(value)
+    if value < lo:
+        return {"verdict": "below", "distance": float(lo - value), "reason": None}
+    if value > hi:
+        return {"verdict": "above", "distance": float(value - hi), "reason": None}
+    return {"verdict": "within", "distance": 0.0, "reason": None}
 
 
 def window_mean(x, y, window) -> float | None:

@@ -108,6 +108,8 @@ _KL = "spheric_test2/kleefsman2005_pressures_heights.csv"
 #: Lobovsky et al. (2014): water column a = 0.600 m, H = 0.300 m (n^2 = 0.5).
 LOBOVSKY_A_M = 0.600
 LOBOVSKY_H_M = 0.300
+#: Lobovsky et al. (2014) Table 2 (the peak statistics of the repetitions).
+LOBOVSKY_PEAKS_FILE = f"{_LB}/peak_pressure_H300_table2.csv"
 #: Kleefsman et al. (2005), SPHERIC Test 2: water 1.228 m long, 0.55 m deep.
 SPHERIC_A_M = 1.228
 SPHERIC_H_M = 0.55
@@ -170,6 +172,15 @@ REFERENCES: dict[str, ReferenceSpec] = {
         f"Lobovsky et al. (2014) sensor {k} (z = {z} mm): one digitised curve, "
         "p/(rho g H) vs T = t sqrt(g/H)", select=("sensor", k),
     ) for k, z in ((1, 3), (3, 30), (4, 80))},
+    # Lobovsky et al. (2014) Table 2: per sensor, the statistics of the first-impact peak
+    # over 100 repetitions, p/(rho g H) (x = the sensor's number 1-4)
+    **{f"lobovsky-peaks-{stat}": ReferenceSpec(
+        LOBOVSKY_PEAKS_FILE, "peak", "sensor", f"{stat}_rhogH",
+        LOBOVSKY_H_M / LOBOVSKY_A_M, LOBOVSKY_A_M,
+        f"Lobovsky et al. (2014) Table 2: {what} of the first-impact peak over 100 repetitions, "
+        "p/(rho g H) (rho = 1000) vs sensor number 1-4",
+    ) for stat, what in (("median", "median"), ("p025", "2.5 % percentile"),
+                         ("p975", "97.5 % percentile"))},
     # Kleefsman et al. (2005), SPHERIC Test 2: t [s], p [Pa], heights [m]
     **{f"spheric-{name}": ReferenceSpec(
         _KL, "pressure", "t_s", name, SPHERIC_H_M / SPHERIC_A_M, SPHERIC_A_M,

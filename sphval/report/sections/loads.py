@@ -6,12 +6,17 @@ means, with the fluid's acceleration and, in Adami's fixed-wall form, with the h
 term only; :mod:`sphval.solver.probes`) beside the experiment's, sensor 2's band fraction, and
 the gap above the floor and the downstream wall that were dry at the start. A figure shows
 sensor 2's first peak against dx per scheme choice, so that convergence (or its absence)
-is visible. The numbers are the runs' metrics.json summaries; nothing is recomputed here.
+is visible. A second table scores each sensor's (1-4) first peak against Table 2's
+2.5-97.5 % range of the peak over the experiment's 100 repetitions, under the raw signal and
+under the declared sensor protocol side by side, with the protocol's sensitivity band over
+its stated filters (:mod:`sphval.validation.targets.lobovsky`). The numbers are the runs'
+metrics.json summaries; nothing is recomputed here.
 """
 
 from __future__ import annotations
 
 from ...solver.config import FIELDS
+from ...validation.targets import lobovsky
 from ..data import Run, sort_key
 from ..html import Table, esc, figure_html, num
 from .context import Context, Section
@@ -29,7 +34,7 @@ def _summary(r: Run) -> dict:
 
 def _has_loads(r: Run) -> bool:
     s = _summary(r)
-    return "p2_peak" in s or "floor_gap_dx" in s
+    return "p2_peak" in s or "floor_gap_dx" in s or "p1_first_peak" in s
 
 
 def applies(ctx: Context) -> bool:
@@ -66,6 +71,58 @@ def _table(runs: list[Run], axes) -> str:
                 num(s.get("floor_gap_dx"), ".2f"), num(s.get("wall_gap_dx"), ".2f")]
         t.row(row)
     return t.html()
+
+
+def _verdict_cell(s: dict, n: int, suffix: str) -> str:
+    """A first peak with its verdict against Table 2's range (and the distance outside)."""
+    value, verdict = s.get(f"p{n}_first_peak{suffix}"), s.get(f"p{n}_peak_verdict{suffix}")
+    if value is None or verdict is None:
+        return num(value, ".2f")
+    dist = s.get(f"p{n}_peak_range_distance{suffix}")
+    sign = {"above": "+", "below": "−"}.get(verdict)
+    extra = f" {sign}{dist:.2f}" if sign and dist is not None else ""
+    return f"{num(value, '.2f')} <small>{esc(verdict)}{extra}</small>"
+
+
+def _band_cell(s: dict, n: int) -> str:
+    lo, hi = s.get(f"p{n}_peak_sens_min"), s.get(f"p{n}_peak_sens_max")
+    return "–" if lo is None or hi is None else f"{num(lo, '.2f')}–{num(hi, '.2f')}"
+
+
+def _range_table(runs: list, axes=None) -> str:
+    """Per run and sensor 1-4: the first peak raw and under the declared protocol, each with
+    its verdict against Table 2's [p025, p975] (the range is in the header), and the
+    protocol's sensitivity band over :data:`~sphval.validation.targets.lobovsky.SENSITIVITY_HZ`."""
+    headers = ["run", "dx [m]"]
+    for n in (1, 2, 3, 4):
+        r = lobovsky.table2(f"sensor{n}")
+        head = f"sensor {n}, Table 2 {r['median']:.2f} [{r['p025']:.2f}, {r['p975']:.2f}]"
+        headers += [f"{head}: raw", f"sensor {n}: protocol", f"sensor {n}: protocol band"]
+    t = Table(headers, left=(0,))
+    ordered = sorted(runs, key=lambda r: sort_key(r, axes)) if axes is not None else runs
+    for r in ordered:
+        s = _summary(r)
+        row = [esc(r.label), num(r.config.get("dx"))]
+        for n in (1, 2, 3, 4):
+            row += [_verdict_cell(s, n, ""), _verdict_cell(s, n, "_p"), _band_cell(s, n)]
+        t.row(row)
+    return t.html()
+
+
+def _range_text() -> str:
+    filters = ", ".join(f"{f:g}" for f in lobovsky.SENSITIVITY_HZ)
+    return (f"<p>First-impact peaks (onset P &gt; {lobovsky.ONSET_P:g}, the largest P within "
+            f"{lobovsky.IMPACT_WINDOW_T:g} in T) against Table 2 of Lobovský et al. (2014): the "
+            f"median and the 2.5–97.5 % range of the peak over 100 repetitions, in ρgH. One run "
+            f"is one sample of that spread: 'within' is the verdict, the distance outside the "
+            f"range is in ρgH. Raw: the point probe as sampled (20 kHz). Protocol (declared, "
+            f"docs/scheme.md): the wall sensor in its fixed-wall form, read on the face "
+            f"(pressure_sensor_size as the run was made), zero-phase {lobovsky.PROTOCOL_ORDER}th-"
+            f"order Butterworth at {lobovsky.PROTOCOL_LOWPASS_HZ:g} Hz. Protocol band: its first "
+            f"peak under cut-offs of {filters} Hz (those below the run's Nyquist frequency). "
+            f"Face sizes are not covered: each run is read at the size it was made with, and "
+            f"other sizes need other runs. A dash: the run has no such signal (a run written "
+            f"before the wall sensor has no protocol) or no peak.</p>")
 
 
 def _peak_figure(ctx: Context, runs: list[Run]) -> str:
@@ -115,7 +172,8 @@ def render(ctx: Context) -> str:
             f"pressure their wall model applies). A dash is a value the run does not have: a "
             f"sensor with no sample at all (every one missing, no fluid in its support) has "
             f"no peak and no band fraction, never one computed from zeros.</p>"
-            + _table(runs, ctx.axes) + _peak_figure(ctx, runs))
+            + _table(runs, ctx.axes) + _peak_figure(ctx, runs)
+            + _range_text() + _range_table(runs, ctx.axes))
 
 
 SECTION = Section("loads", "Impact loads and dry-surface gaps", applies, render)
