@@ -155,6 +155,7 @@ FIELD_REASONS = {
     "dt": "a fixed time step [s]: positive, at most 1 s (then checked against the stability "
           "limits of the flow it will meet)",
     "cfl": _CFL, "force_cfl": _CFL, "viscous_cfl": _CFL,
+    "start_damping_time": "the damped start's window [s]: positive, at most t_end's bound (and below t_end)",
     "t_end": "physical end time [s]: positive, at most 10^4 s (hours of flow)",
     "skin": "Verlet skin in h: 0 (rebuild every step) to 2 (beyond, the list holds mostly "
             "pairs outside the support)",

@@ -86,6 +86,8 @@ class SimConfig:
 
     # --- time integration -------------------------------------------------------------------
     integrator: str = _f("leapfrog", "time integrator (see `sphval list`): 'leapfrog' (three neighbour passes a step) or 'staggered' (two: the density and strain rates in one pass at x^{n+1})")
+    start: str = _f("none", "how the run leaves the initial state (see `sphval list`): 'none' (released at t = 0) or 'damped' (velocity damping over start_damping_time, its work in the energy budget)")
+    start_damping_time: float = _f(0.1, "length t_d of the damped start's window [s] (start = 'damped'; must be below t_end)", unit="s", lo=0.0, hi=1e4, lo_open=True)
     timestep: str = _f("adaptive", "'adaptive' (CFL, force and viscous limits) or 'fixed'")
     dt: float = _f(5.0e-6, "time step when timestep = 'fixed' [s] (paper: 5e-6 in 2D at dx = 1 mm, 2e-5 in 3D at 0.01 m; the 'paper' scheme scales it with dx)", unit="s", lo=0.0, hi=1.0, lo_open=True)
     cfl: float = _f(0.2, "acoustic CFL number: dt <= cfl h / (c + max|u|)", lo=0.0, hi=1.0, lo_open=True)
@@ -248,6 +250,9 @@ def check_consistency(cfg: SimConfig) -> None:
         raise ConfigError(f"probe_x={cfg.probe_x} is outside the tank; allowed [0, {cfg.tank_length}]")
     for t in cfg.snapshot_times:
         _check_range("snapshot_times", t, {"lo": 0.0, "hi": cfg.t_end})
+    if cfg.start == "damped" and cfg.start_damping_time >= cfg.t_end:
+        raise ConfigError(f"start_damping_time={cfg.start_damping_time!r} is not below "
+                          f"t_end={cfg.t_end!r}; the damped start must end before the run does")
     if cfg.column_width > cfg.tank_length:
         raise ConfigError(f"column_width={cfg.column_width} exceeds tank_length={cfg.tank_length}")
     smallest = min([cfg.column_width, cfg.column_height]

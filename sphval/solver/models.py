@@ -2,7 +2,7 @@
 
 A configuration field that selects a model (``density_diffusion``, ``artificial_viscosity``,
 ``turbulence``, ``k_closure``, ``wall_model``, ``wall_pressure``, ``gate``, ``timestep``,
-``kernel``) names an entry of one registry below. A switched-off term is its ``none``
+``kernel``, ``start``) names an entry of one registry below. A switched-off term is its ``none``
 entry: the right-hand side (:mod:`sphval.solver.rhs`) calls the selected entry's function
 and never tests a flag. The registries are the single source for
 
@@ -30,6 +30,7 @@ from .equations import (
 )
 from .integrators import LEAPFROG, STAGGERED
 from .kernels import KERNELS, make_kernel
+from .start import DAMPED, RELEASED
 from .turbulence import (
     eddy_viscosity,
     mixing_length_width,
@@ -257,6 +258,18 @@ INTEGRATORS = _registry(
 )
 
 
+# --- start (sphval.solver.start): extra.damp(cfg, t, dt, velocity, mass, n_fluid) -> J removed,
+# called by the shared Python integrator after each step
+START = _registry(
+    Model("none", "the fluid released from the hydrostatic initial state at t = 0 (default)",
+          paper="the paper's", extra=RELEASED),
+    Model("damped", "velocity damping dU/dt = -beta(t) U over the first start_damping_time "
+          "seconds (beta a half-cosine ramp to 0, a free motion attenuated 1000 x), its removed "
+          "kinetic energy counted in the sanity gate's energy budget", params=("start_damping_time",),
+          extra=DAMPED),
+)
+
+
 # --- time step -----------------------------------------------------------------------------------
 TIMESTEPS = _registry(
     Model("adaptive", "CFL, force and viscous limits (default)",
@@ -290,14 +303,16 @@ REGISTRIES: dict[str, tuple[str, dict[str, Model]]] = {
     "sound_speed_model": ("sound speed", SOUND_SPEEDS),
     "timestep": ("time step", TIMESTEPS),
     "integrator": ("time integrator", INTEGRATORS),
+    "start": ("start (how the run leaves the initial state)", START),
 }
 # Which entries the Numba backend (sphval.solver.fast) implements: those with a ``compiled``
 # code, plus the selectors it takes whole from the shared Python code (the gate's motion, the
-# time step and the sound speed, resolved before the run: the same for both backends). A setting
+# time step and the sound speed, resolved before the run, and the start, applied by the shared
+# integrator: the same for both backends). A setting
 # it lacks runs on the NumPy backend, and the run's execution record says so
 # (sphval.solver.backends.numba_missing); the `numba` column of docs/models.md is generated
 # from it.
-SHARED_WITH_NUMBA = ("gate", "sound_speed_model", "timestep")
+SHARED_WITH_NUMBA = ("gate", "sound_speed_model", "timestep", "start")
 NUMBA_MODELS = {
     field: tuple(name for name, m in registry.items()
                  if field in SHARED_WITH_NUMBA or m.compiled is not None)

@@ -208,6 +208,11 @@ class SanityMonitor:
             self.limits = self._limits(state, rates)
         return self.failure
 
+    def add_work(self, joules: float) -> None:
+        """Add work done on the fluid by something other than the gate to the energy budget
+        W (negative: the damped start's removed kinetic energy, sphval.solver.start)."""
+        self.work += joules
+
     def check_row(self, row: dict) -> str | None:
         """Check one diagnostic row (energy, mass, speed); returns the failure, if any."""
         b, t = self.bounds, row["t_s"]

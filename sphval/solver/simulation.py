@@ -50,7 +50,7 @@ from .diagnostics import sample
 from .execution import Execution
 from .geometry import GATE, initial_state, tank_geometry
 from .kernels import make_kernel
-from .models import INTEGRATORS
+from .models import INTEGRATORS, START
 from .probes import ProbeSampler
 from .sanity import SanityMonitor, stability_limits, state_maxima
 from .walls import (
@@ -198,6 +198,7 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         gate_removed_at = resume.gate_removed_at
     backend = make_backend(cfg, kernel, mass, nf, execution, walls=walls, n_fixed=n_fixed)
     integrator = INTEGRATORS[cfg.integrator].extra  # the step's hooks (sphval.solver.integrators)
+    start = START[cfg.start].extra  # damp(...) after each step (sphval.solver.start)
     if resume is None:
         pairs = backend.build_pairs(state.position)
         rates = backend.compute_rates(pairs, state.position, state.velocity, state.density)
@@ -297,6 +298,8 @@ def simulate(cfg: SimConfig, on_snapshot=None, progress: Progress | None = None,
         rho[nf:] = rates.density[nf:]
         for d in range(cfg.dim):  # second kick
             vel[d][:nf] += half * rates.acceleration[d][:nf]
+        # the start model (sphval.solver.start): a damped start's work enters the budget
+        sanity.add_work(-start.damp(cfg, state.t, dt, vel, mass, nf))
         state.t += dt
         state.step += 1
 
