@@ -3,10 +3,11 @@
 The initial state (:mod:`sphval.solver.geometry`) is hydrostatic, but not the discrete
 equilibrium of the scheme: the kernel sums are truncated at the free surface, so at t = 0
 the top fluid rows feel a net vertical force (about -0.09 g and +0.06 g on the two top rows
-of the 3D tank at rest at dx = 0.02 m, with every wall model: measured, docs/results.md).
-The column moves to its discrete equilibrium and, with Adami walls, keeps breathing past
-the end of a 0.5 s run. A start entry says what is done about that; both backends run it,
-because it acts in the shared Python integrator (:mod:`sphval.solver.simulation`) only.
+of the 3D tank at rest at dx = 0.02 m, the same with every wall model: measured,
+docs/results.md, "The start and the 3D tank at rest"). A start entry says what is done
+about the motion that follows; both backends run it, because it acts in the shared Python
+integrator (:mod:`sphval.solver.simulation`) only. (The Adami walls' failure of the 3D tank
+at rest is not this transient but the wall-pressure clamp: docs/scheme.md.)
 
 * :data:`RELEASED` (``none``, the default): nothing; the state evolves from t = 0 as set.
 * :class:`DampedStart` (``damped``): for t < t_d = ``start_damping_time`` every fluid
