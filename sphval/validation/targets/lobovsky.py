@@ -47,8 +47,9 @@ COMPARED = ("sensor1", "sensor2", "sensor3", "sensor4")
 BAND_SENSOR = "sensor2"  # the sensor with the repeats' percentile band
 
 #: The declared sensor protocol (docs/scheme.md, "The declared sensor protocol"): the wall
-#: sensor.s reading on the face in Adami's fixed-wall form (``pwallg_``, face-averaged over ``pressure_sensor_size`` as the
-#: run was made), low-passed by a zero-phase Butterworth of this order at this cut-off.
+#: sensor's reading on the face in Adami's fixed-wall form (``pwallg_``, face-averaged over
+#: ``pressure_sensor_size`` as the run was made), low-passed by a zero-phase Butterworth of
+#: this order at this cut-off.
 PROTOCOL_SIGNAL = "wall_fixed"
 PROTOCOL_LOWPASS_HZ = 1000.0
 PROTOCOL_ORDER = 4
@@ -79,7 +80,8 @@ sensors.register_convention(
     "[onset, onset + 0.5]; sensors 1, 3, 4: peak over T in [2.0, 7.0]; sensors 1-4: the "
     "first-impact peak (the same onset and window) against Table 2's 2.5-97.5 % range of the "
     "peak over 100 repetitions (verdict within/below/above, distance in rho g H); the "
-    f"protocol: the wall sensor, zero-phase {PROTOCOL_ORDER}th-order Butterworth at "
+    f"protocol: the {PROTOCOL_SIGNAL} wall sensor (read on the face), zero-phase "
+    f"{PROTOCOL_ORDER}th-order Butterworth at "
     f"{PROTOCOL_LOWPASS_HZ:g} Hz; its sensitivity over {', '.join(f'{f:g}' for f in SENSITIVITY_HZ)} Hz")
 
 
