@@ -159,9 +159,9 @@ def test_runs_scored_before_the_range_existed_still_score_and_render():
             (b.get(kind) or {}).pop("first", None)
     s_old = L.summary({"pressure": {**old, "reason": None}})
     assert "p2_peak_verdict" not in s_old and s_old["p2_peak"] == pytest.approx(1.5, rel=1e-3)
-    html = loads._range_table([_Run({"summary": s_old})])
+    html = loads.range_table([_Run({"summary": s_old})])
     assert "sensor 2" in html and "1.81" in html  # the range shown, the run's cells dashes
-    html_new = loads._range_table([_Run({"summary": s})])
+    html_new = loads.range_table([_Run({"summary": s})])
     assert "below" in html_new
 
 

@@ -89,7 +89,7 @@ def _band_cell(s: dict, n: int) -> str:
     return "–" if lo is None or hi is None else f"{num(lo, '.2f')}–{num(hi, '.2f')}"
 
 
-def _range_table(runs: list, axes=None) -> str:
+def range_table(runs: list, axes=None) -> str:
     """Per run and sensor 1-4: the first peak raw and under the declared protocol, each with
     its verdict against Table 2's [p025, p975] (the range is in the header), and the
     protocol's sensitivity band over :data:`~sphval.validation.targets.lobovsky.SENSITIVITY_HZ`."""
@@ -109,7 +109,7 @@ def _range_table(runs: list, axes=None) -> str:
     return t.html()
 
 
-def _range_text() -> str:
+def range_text() -> str:
     filters = ", ".join(f"{f:g}" for f in lobovsky.SENSITIVITY_HZ)
     return (f"<p>First-impact peaks (onset P &gt; {lobovsky.ONSET_P:g}, the largest P within "
             f"{lobovsky.IMPACT_WINDOW_T:g} in T) against Table 2 of Lobovský et al. (2014): the "
@@ -173,7 +173,7 @@ def render(ctx: Context) -> str:
             f"sensor with no sample at all (every one missing, no fluid in its support) has "
             f"no peak and no band fraction, never one computed from zeros.</p>"
             + _table(runs, ctx.axes) + _peak_figure(ctx, runs)
-            + _range_text() + _range_table(runs, ctx.axes))
+            + range_text() + range_table(runs, ctx.axes))
 
 
 SECTION = Section("loads", "Impact loads and dry-surface gaps", applies, render)

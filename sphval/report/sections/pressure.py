@@ -21,6 +21,7 @@ from ...validation.reference import LOBOVSKY_H_M, load_reference
 from ..data import Run
 from ..figures.common import FigureWriter, no_data, style
 from ..html import Table, esc, figure_html, num
+from . import loads
 from .context import Section
 
 __all__ = ["draw_lobovsky_sensor", "pressure_section"]
@@ -347,6 +348,9 @@ def pressure_section(fw: FigureWriter, runs: list[Run], cites: set) -> str | Non
         out += [figure_html(f) for f in _lobovsky_figures(fw, lob, cites)]
         out.append("<h4>Sensor 2 against the experiment's band</h4>" + _lobovsky_table(lob))
         out.append("<h4>Sensors 1, 3, 4: peak over T in [2, 7]</h4>" + _lobovsky_other_table(lob))
+        out.append("<h4>Sensors 1-4: first peak against the experiment's spread (Table 2), raw "
+                   "and under the declared sensor protocol</h4>" + loads.range_text()
+                   + loads.range_table(_order(lob)))
         fig = _effects_figure(
             fw, lob, [("p2_band_fraction", None, "sensor-2 band fraction"),
                       ("p2_peak", "p2_peak_exp", "first peak p/(ρ₀gH)"),
