@@ -22,7 +22,8 @@ import numpy as np
 from ..solver.config import ConfigError, SimConfig
 from ..solver.execution import Execution
 from ..solver.geometry import DEFAULT_MAX_PARTICLES, estimate_particle_count
-from ..solver.sanity import stability_limits, water_depth
+from ..solver.eos import water_depth
+from ..solver.sanity import stability_limits
 from ..solver.simulation import kernel_for
 
 # backend -> {dim: ((particles, particle-steps/s of one thread), ...)}

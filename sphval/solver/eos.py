@@ -19,6 +19,11 @@ def density_from_pressure(p, rho0: float, c: float):
     return rho0 + np.asarray(p) / (c * c)
 
 
+def water_depth(cfg) -> float:
+    """H: the highest initial water surface above the bed [m], max(H1, H2)."""
+    return max(cfg.column_height, cfg.downstream_depth)
+
+
 def flow_speed_scale(gravity: float, depth: float) -> float:
     """sqrt(2 g H) [m/s]: the free-fall speed of a water depth H, the scale of a dam break's
     speeds (Ritter's dry-bed front runs at 2 sqrt(g H) = sqrt(2) times it)."""
@@ -57,7 +62,7 @@ def sound_speed_for_ratio(ratio: float, gravity: float, depth: float) -> float:
 def check_flow_mach(cfg) -> None:
     """The Mach bound: the flow's speed scale sqrt(2 g H) (H = max(H1, H2)) over c may not
     exceed :data:`sphval.solver.eos.FLOW_MACH_LIMIT` (a softer c is not weakly compressible)."""
-    depth = max(cfg.column_height, cfg.downstream_depth)
+    depth = water_depth(cfg)
     scale = flow_speed_scale(cfg.gravity, depth)
     ma = mach_number(scale, cfg.sound_speed)
     if ma > FLOW_MACH_LIMIT:

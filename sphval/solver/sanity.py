@@ -55,6 +55,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .eos import flow_speed_scale, mach_number, water_depth
 from .geometry import GATE
 
 
@@ -115,11 +116,6 @@ def state_maxima(velocity, acceleration, n_fluid: int, dim: int) -> tuple[float,
     return (math.sqrt(float(speed2.max(initial=0.0))), math.sqrt(float(acc2.max(initial=0.0))))
 
 
-def water_depth(cfg) -> float:
-    """H: the highest initial water surface above the bed [m]."""
-    return max(cfg.column_height, cfg.downstream_depth)
-
-
 def fixed_dt_problem(cfg) -> str | None:
     """For ``timestep = "fixed"``: a one-line message when dt exceeds a stability limit of
     the flow it will meet (speed 2 sqrt(g H), acceleration g, no turbulence); else None."""
@@ -159,7 +155,7 @@ class SanityMonitor:
         m = mass[:n_fluid]
         speed2 = sum(state.velocity[d][:n_fluid] ** 2 for d in range(cfg.dim))
         self.e0 = float(0.5 * np.sum(m * speed2) + cfg.gravity * np.sum(m * state.position[-1][:n_fluid]))
-        self.speed_bound = bounds.speed_factor * math.sqrt(2.0 * cfg.gravity * water_depth(cfg))
+        self.speed_bound = bounds.speed_factor * flow_speed_scale(cfg.gravity, water_depth(cfg))
         self.work = 0.0
         self._kind, self._gate = kind, np.flatnonzero(kind == GATE)
         self.power = gate_power(cfg, state.t, rates, mass, self._gate)
@@ -236,7 +232,7 @@ class SanityMonitor:
             self._fail(f"t = {t:.6g} s: largest speed {speed:.3g} m/s exceeds "
                        f"{b.speed_factor:g} sqrt(2 g H) = {self.speed_bound:.3g} m/s")
         c = self.cfg.sound_speed
-        mach = speed / c
+        mach = mach_number(speed, c)
         if mach > self.mach_max:
             self.mach_max, self.mach_t = mach, t
         if mach > b.mach_limit:
