@@ -94,6 +94,18 @@ _register(Case(
     compare=Comparisons(impact="yeh-petroff"),
 ))
 _register(Case(
+    "column-3d-section",
+    "the 2D section of column-3d along its centre line, without the column: d1 = H = 0.4 m in "
+    "a 1.6 m tank (the paper's claim that the 3D flow is like the 2D one before the column)",
+    # the 3D case's time step at the 3D case's spacing, so that a paper-scheme run of the
+    # section resolves the same dt = 2e-5 s at dx = 0.01 m
+    dict(dim=2, column_width=0.4, column_height=0.4, tank_length=1.6, downstream_depth=0.0,
+         tank_height=0.6, dx=0.01, t_end=0.3, sample_interval=0.005,
+         snapshot_times=(0.0, 0.1, 0.2, 0.3)),
+    paper_dx=0.01, paper_dt=2.0e-5,
+    compare=Comparisons(analytical=True, snapshots=True),
+))
+_register(Case(
     "yeh-petroff-3d",
     "Yeh & Petroff experiment: 1.6 x 0.61 m tank, water 0.4 x 0.3 m, 0.12 m column at x=0.90-1.02 m",
     # The experiment has ~0.01 m of water downstream; 4 particles across it need dx <= 0.0025 m
