@@ -39,6 +39,7 @@ except ImportError:  # Python 3.10
     from importlib.abc import Traversable
 
 from ..io.atomic import is_slug
+from .layouts import DEFAULT_LAYOUT, LAYOUTS
 from ..solver.config import FIELDS, ConfigError, SimConfig
 from ..solver.setup import SCHEMES, resolve
 from .cache import run_key
@@ -52,7 +53,8 @@ else:  # pragma: no cover
 #: read through importlib.resources so that an installed wheel finds them from any folder.
 EXPERIMENTS_DIR: Traversable = resources.files("sphval").joinpath("experiments")
 
-TOP_LEVEL_KEYS = ("name", "description", "base", "groups", "product", "zip", "check")
+TOP_LEVEL_KEYS = ("name", "description", "report", "base", "groups", "product", "zip",
+                  "check")
 GROUP_KEYS = ("label", "description", "base", "product", "zip")
 # [check] keys read by sphval.harness.check (value types)
 CHECK_KEYS = {"max_escaped": int, "t_max_T": float, "n_grid": int,
@@ -83,6 +85,7 @@ class Experiment:
     # (group, number of its runs, earlier group) for a group every run of which repeats an
     # earlier group's: it has no runs of its own and its runs are listed under the earlier one
     repeated: tuple = ()
+    report: str = DEFAULT_LAYOUT  # the report layout (sphval.report.layouts.LAYOUTS)
 
     @property
     def swept(self) -> list[str]:
@@ -199,6 +202,10 @@ def parse_experiment(data: dict, name: str, path: Path | None = None,
                           "digit (no '/', '..' or spaces)" + ("" if "name" in data else
                                                               "; set name = \"...\" in the file"))
     description = data.get("description", "")
+    layout = data.get("report", DEFAULT_LAYOUT)
+    if layout not in LAYOUTS:
+        raise ConfigError(f"{where}: report = {layout!r} is not a report layout; known: "
+                          + ", ".join(LAYOUTS))
     if not isinstance(description, str):
         raise ConfigError(f"{where}: 'description' must be a string")
     base = _check_table(f"{where}.base", data.get("base", {}))
@@ -328,7 +335,7 @@ def parse_experiment(data: dict, name: str, path: Path | None = None,
     # repeats earlier groups would vanish from the index and the report: that is said
     own = {r.group for r in runs}
     return Experiment(name=exp_name, description=description.strip(), path=path,
-                      runs=tuple(runs), check=dict(check),
+                      runs=tuple(runs), check=dict(check), report=layout,
                       repeated=tuple((g, n, first) for (g, first), n in repeated.items()
                                      if g not in own))
 

@@ -11,9 +11,10 @@ colouring. Frames are what the paper report draws, what the claims
 How a cell is called wet (:func:`rasterize`): it holds at least one fluid particle centre,
 after a morphological closing (dilation then erosion) by one cell, which fills the one-cell
 holes that a disordered particle arrangement leaves inside the water without moving its
-surface. Gaps of two cells or more (air under an overturning jet, a splash's separation)
-stay open: measures built on frames should ask for gaps of ≥ 2 cells before calling them
-air.
+surface. It also bridges gaps of one and two cells between two bodies of water; gaps of
+three cells or more (air under an overturning jet, a splash's separation) stay open, so
+measures built on frames ask for ≥ 3 dry cells before calling them air
+(:data:`sphval.validation.paper_claims.MIN_AIR_CELLS`).
 """
 
 from __future__ import annotations
