@@ -130,7 +130,7 @@ class Sweep:
     (one row per run: label, key, cached state, whether it was to run, estimated particles,
     steps and seconds), the same plan as ``sphval sweep --dry-run`` prints (``plan_text``),
     the ``counts`` of outcomes (``cached``, ``completed``, ``failed``, ``corrupt``,
-    ``elsewhere``; None for a dry run) and the cache (``results``)."""
+    ``elsewhere``, and ``later`` for a ``batch``; None for a dry run) and the cache (``results``)."""
 
     experiment: Experiment
     plan: pd.DataFrame
@@ -155,13 +155,16 @@ def sweep(name_or_path, *, results=DEFAULT_RESULTS, jobs: int | None = None,
           scheduler: str | None = None, dry_run: bool = False, force: bool = False,
           retry_failed: bool = False, max_particles: int | None = None,
           backend: str | None = None, threads: int | None = None,
-          progress: bool | None = None) -> Sweep:
+          progress: bool | None = None, session_hours: float | None = None,
+          batch: int | None = None) -> Sweep:
     """Run the experiment ``name_or_path`` (a shipped name such as ``"ci"``, or a TOML file)
     into the result cache ``results``, as ``sphval sweep`` does (without building the
     report: call :func:`report`). Cached runs are reused; ``force`` reruns every run,
     ``retry_failed`` the failed ones. ``jobs`` local processes (default: the CPUs), or a
     Dask ``scheduler`` address. ``dry_run`` only plans: it writes nothing. ``progress``:
-    the progress line on stderr (None: when stderr is a terminal).
+    the progress line on stderr (None: when stderr is a terminal). ``batch``: run only
+    batch K of the session plan of sessions of ``session_hours`` (default 3) made from the
+    runs to do now (:mod:`sphval.harness.batches`; ``sphval sweep --batch K``).
 
     Bad input (the experiment, the particle limit, the backend and threads, the results
     folder, the scheduler) raises :class:`SphvalError` before anything is written (no
@@ -177,7 +180,7 @@ def sweep(name_or_path, *, results=DEFAULT_RESULTS, jobs: int | None = None,
         done = sweep_experiment(name_or_path, results, jobs=jobs, scheduler=scheduler,
                                 dry_run=dry_run, force=force, retry_failed=retry_failed,
                                 max_particles=limit, backend=backend, threads=threads,
-                                progress=progress)
+                                progress=progress, session_hours=session_hours, batch=batch)
     return Sweep(done.experiment, _plan_frame(done.planned), done.plan_text, done.counts,
                  Results(results))
 

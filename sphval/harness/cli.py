@@ -8,20 +8,39 @@ runs becomes a one-line error and exit status 2 in ``sphval.cli.main``.
 
 from __future__ import annotations
 
+import math
 import os
+import shlex
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..io.atomic import OutputError, check_slug, prepare_dir
+from ..io.resume import checkpoint_interval
 from ..io.rundir import RunDirError
 from ..solver.bounds import argtype, check_optional
 from ..solver.config import ConfigError
 from ..solver.execution import check_execution
+from .batches import (
+    DEFAULT_SESSION_HOURS,
+    BatchPlan,
+    check_option,
+    format_batches,
+    option_argtype,
+    pending_work,
+    plan_batches,
+)
 from .cache import ResultStore
 from .check import report_verdict, run_check
 from .experiments import Experiment, load_experiment
-from .sweep import analyse_runs, check_scheduler, format_plan, job_execution, plan, run_sweep
+from .sweep import (
+    analyse_runs,
+    check_scheduler,
+    format_plan,
+    job_execution,
+    plan,
+    run_sweep,
+)
 
 DEFAULT_RESULTS = "results"
 DEFAULT_REPORTS = "reports"
@@ -58,13 +77,15 @@ def _build_report(experiment_name: str, results, out_dir, verdict=None):
 @dataclass
 class SweepDone:
     """What :func:`sweep_experiment` did: the experiment, each run's plan (cached state,
-    estimate, whether it was to run), the plan as ``--dry-run`` prints it, and the counts of
-    outcomes (None for a dry run)."""
+    estimate, whether it was to run), the plan as ``--dry-run`` prints it, the counts of
+    outcomes (None for a dry run) and the session plan (:mod:`sphval.harness.batches`;
+    None when a sweep without ``--batch`` ran)."""
 
     experiment: Experiment
     planned: list
     plan_text: str
     counts: dict | None
+    batches: BatchPlan | None = None
 
 
 def _warn_repeated(exp) -> None:
@@ -74,32 +95,103 @@ def _warn_repeated(exp) -> None:
               f"{first!r}; they are run once and listed under {first!r}", file=sys.stderr)
 
 
+def _batch_command(name_or_path, results, jobs: int, session_hours: float, backend,
+                   threads, retry_failed: bool, max_particles, max_runs):
+    """k -> the command line that runs batch k of this plan (the options that shape it)."""
+    words = ["sphval", "sweep", str(name_or_path)]
+    tail = ["--jobs", str(jobs)]
+    if session_hours != DEFAULT_SESSION_HOURS:
+        tail += ["--session-hours", f"{session_hours:g}"]
+    if Path(results) != Path(DEFAULT_RESULTS):
+        tail += ["--results", str(results)]
+    for flag, value in (("--backend", backend), ("--threads", threads),
+                        ("--max-particles", max_particles), ("--max-runs", max_runs)):
+        if value is not None:
+            tail += [flag, str(value)]
+    if retry_failed:
+        tail.append("--retry-failed")
+    return lambda k: shlex.join(words + ["--batch", str(k)] + tail)
+
+
+def _session_plan(exp, results, jobs: int, session_hours: float, force: bool,
+                  retry_failed: bool, max_particles, backend, threads):
+    """(planned runs with the estimates of the execution the sweep gives each job, the
+    session plan over the runs to do, the runs to do another sweep holds now, threads per
+    run). Writes nothing."""
+    store = ResultStore(results)
+    planned = plan(exp, store, force=force, retry_failed=retry_failed,
+                   max_particles=max_particles)
+    n_todo = max(sum(p.todo for p in planned), 1)
+    execution = job_execution(min(jobs, n_todo), backend, threads)  # what each job gets
+    planned = plan(exp, store, force=force, retry_failed=retry_failed,
+                   max_particles=max_particles, execution=execution)
+    interval = checkpoint_interval()  # SPHVAL_CHECKPOINT_S or 300 s; 0: never
+    work, elsewhere = pending_work(planned, store, execution)
+    batches = plan_batches(work, session_hours, jobs,
+                           lost_s=interval if interval > 0 else math.inf)
+    return planned, batches, elsewhere, execution.n_threads
+
+
 def sweep_experiment(name_or_path, results=DEFAULT_RESULTS, jobs: int | None = None,
                      scheduler: str | None = None, dry_run: bool = False, force: bool = False,
                      retry_failed: bool = False, max_particles: int | None = None,
                      backend: str | None = None, threads: int | None = None,
-                     progress: bool | None = None, max_runs: int | None = None) -> SweepDone:
+                     progress: bool | None = None, max_runs: int | None = None,
+                     session_hours: float | None = None,
+                     batch: int | None = None) -> SweepDone:
     """``sphval sweep`` without its printing and its report (``sphval.sweep`` calls it too).
-    Raises ConfigError, UsageError or OutputError before anything is written."""
+    ``session_hours``/``batch``: the session plan's session length and the one batch of it
+    to run (:mod:`sphval.harness.batches`). Raises ConfigError, UsageError or OutputError
+    before anything is written."""
     # the numbers first, through the bounds table (sphval.solver.bounds), as the flags are
     jobs = check_optional("jobs", jobs)
     max_particles = check_optional("max_particles", max_particles)
+    session_hours = DEFAULT_SESSION_HOURS if session_hours is None else \
+        check_option("session_hours", session_hours)
+    batch = None if batch is None else int(check_option("batch", batch))
     check_execution(backend, threads)
     exp = load_experiment(name_or_path, max_runs)  # ConfigError -> exit 2, nothing written
     _warn_repeated(exp)
     if force and retry_failed:
         raise UsageError("--force already reruns failed runs; give one of --force, --retry-failed")
-    if dry_run:
+    if batch is not None and force:
+        raise UsageError("--batch runs a session's share of the runs still to do; with --force "
+                         "every run is to do in every session, so give one of --batch, --force")
+    if batch is not None and scheduler:
+        raise UsageError("--batch plans local sessions of --jobs lanes; a Dask cluster "
+                         "(--scheduler) runs every run at once: give one of them")
+    sessions = None
+    if dry_run or batch is not None:
         _results_dir(results, create=False)
         jobs = jobs or os.cpu_count() or 1
-        planned = plan(exp, ResultStore(results), force=force, retry_failed=retry_failed,
-                       max_particles=max_particles)
+        planned, sessions, elsewhere, n_threads = _session_plan(
+            exp, results, jobs, session_hours, force, retry_failed, max_particles, backend,
+            threads)
+        command = _batch_command(name_or_path, results, jobs, session_hours, backend, threads,
+                                 retry_failed, max_particles, max_runs)
+        n = len(sessions.batches)
+        if batch is not None and n == 0:
+            why = (f"{len(elsewhere)} run(s) to do are another sweep's now" if elsewhere
+                   else f"every run is done in {str(results)!r}")
+            raise UsageError(f"--batch {batch}: nothing to run in experiment {exp.name!r} "
+                             f"({why})")
+        if batch is not None and batch > n:
+            raise UsageError(f"--batch {batch}: the session plan of experiment {exp.name!r} "
+                             f"has {n} batch{'es' if n != 1 else ''} (sessions of "
+                             f"{session_hours:g} h, --jobs {jobs})")
         n_todo = max(sum(p.todo for p in planned), 1)
-        execution = job_execution(min(jobs, n_todo), backend, threads)
-        planned = plan(exp, ResultStore(results), force=force, retry_failed=retry_failed,
-                       max_particles=max_particles, execution=execution)
-        # the jobs the sweep would start
-        return SweepDone(exp, planned, format_plan(exp, planned, min(jobs, n_todo)), None)
+        if dry_run and batch is None:  # the jobs the sweep would start, then the sessions
+            text = format_plan(exp, planned, min(jobs, n_todo)) + "\n" + \
+                format_batches(sessions, command, n_threads, elsewhere=elsewhere)
+            return SweepDone(exp, planned, text, None, sessions)
+        if dry_run:
+            keys = sessions.batch(batch).keys
+            rows = [p for p in planned if p.run.key in keys]
+            heading = (f"experiment {exp.name}, batch {batch} of {n}: {len(rows)} of "
+                       f"{len(planned)} runs")
+            text = format_plan(exp, rows, min(jobs, len(rows)), heading) + "\n" + \
+                format_batches(sessions, command, n_threads, only=batch, elsewhere=elsewhere)
+            return SweepDone(exp, rows, text, None, sessions)
     if scheduler:
         try:  # fail before anything is written if the optional dask extra is missing
             import dask.distributed  # noqa: F401
@@ -110,10 +202,12 @@ def sweep_experiment(name_or_path, results=DEFAULT_RESULTS, jobs: int | None = N
     planned = plan(exp, ResultStore(results), force=force, retry_failed=retry_failed,
                    max_particles=max_particles)
     _results_dir(results, create=True)
+    keys = None if sessions is None or batch is None else list(sessions.batch(batch).order)
     counts = run_sweep(exp, results, jobs=jobs, scheduler=scheduler, force=force,
                        retry_failed=retry_failed, max_particles=max_particles,
-                       backend=backend, threads=threads, progress=progress)
-    return SweepDone(exp, planned, format_plan(exp, planned, jobs or os.cpu_count() or 1), counts)
+                       backend=backend, threads=threads, progress=progress, keys=keys)
+    return SweepDone(exp, planned, format_plan(exp, planned, jobs or os.cpu_count() or 1), counts,
+                     sessions)
 
 
 def cmd_sweep(args) -> int:
@@ -121,18 +215,22 @@ def cmd_sweep(args) -> int:
                             scheduler=args.scheduler, dry_run=args.dry_run, force=args.force,
                             retry_failed=args.retry_failed, max_particles=args.max_particles,
                             backend=args.backend, threads=args.threads,
-                            max_runs=args.max_runs)
+                            max_runs=args.max_runs, session_hours=args.session_hours,
+                            batch=args.batch)
     if args.dry_run:
         print(done.plan_text)
         return 0
     exp, counts = done.experiment, done.counts
     extra = "".join(f", {counts[k]} {what}" for k, what in
-                    (("corrupt", "corrupt (redone)"), ("elsewhere", "by another sweep"))
-                    if counts.get(k))
+                    (("corrupt", "corrupt (redone)"), ("elsewhere", "by another sweep"),
+                     ("later", "not in this batch")) if counts.get(k))
     print(f"sweep {exp.name}: {len(exp.runs)} runs - {counts['cached']} cached, "
           f"{counts['completed']} completed, {counts['failed']} failed{extra} -> "
           f"{Path(args.results) / 'index.csv'}")
-    if not args.no_report:
+    if counts.get("later"):
+        print(f"report: not built, {counts['later']} run(s) to do are not in this batch (the "
+              f"next session's: sphval sweep {args.experiment} --batch 1 ...)")
+    elif not args.no_report:
         try:
             path = _build_report(exp.name, args.results, _report_out(None),
                                  verdict=report_verdict(exp, args.results))
@@ -249,7 +347,14 @@ def add_commands(subparsers) -> None:
     s.add_argument("--scheduler", metavar="ADDR",
                    help="run on a Dask cluster (e.g. tcp://host:8786); needs sphval[dask]")
     s.add_argument("--dry-run", action="store_true",
-                   help="list every run with its label, key, state and estimated cost")
+                   help="list every run with its label, key, state and estimated cost, then "
+                        "how the runs to do split into session-sized batches")
+    s.add_argument("--session-hours", type=option_argtype("session_hours"), default=None,
+                   metavar="H", help="length of a working session for the batch plan "
+                                     f"(default: {DEFAULT_SESSION_HOURS:g})")
+    s.add_argument("--batch", type=option_argtype("batch"), default=None, metavar="K",
+                   help="run only batch K of the session plan made from the runs to do now "
+                        "(1 = the next session's work); with --dry-run, show it")
     s.add_argument("--force", action="store_true", help="rerun every run, cached or not")
     s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed")
     s.add_argument("--no-report", action="store_true", help="do not build the report at the end")

@@ -79,8 +79,11 @@ def plan(experiment: Experiment, store: ResultStore, force: bool = False,
     return out
 
 
-def format_plan(experiment: Experiment, planned: list[Planned], jobs: int) -> str:
-    lines = [f"experiment {experiment.name}: {len(planned)} runs"
+def format_plan(experiment: Experiment, planned: list[Planned], jobs: int,
+                heading: str | None = None) -> str:
+    """The table of ``--dry-run``; ``heading``: its first line (default: the experiment's
+    name, its number of runs and its description's first line)."""
+    lines = [heading or f"experiment {experiment.name}: {len(planned)} runs"
              + (f" - {experiment.description.splitlines()[0]}" if experiment.description else "")]
     w = max([len(p.run.label) for p in planned] + [5])
     head = (f"{'label':<{w}}  {'key':<16}  {'state':<9}  {'todo':<4}  {'fluid':>7}  {'wall':>6}  "
@@ -258,8 +261,13 @@ def _heartbeat(store: ResultStore, held: set, stop) -> None:
 def run_sweep(experiment: Experiment, results="results", jobs: int | None = None,
               scheduler: str | None = None, force: bool = False, retry_failed: bool = False,
               progress: bool | None = None, log=None, max_particles: int | None = None,
-              backend: str | None = None, threads: int | None = None) -> dict:
+              backend: str | None = None, threads: int | None = None,
+              keys: list[str] | None = None) -> dict:
     """Run every run of ``experiment`` that is not cached; returns counts per outcome.
+
+    ``keys``: run only these of the runs to do, started in this order (a session's batch,
+    :mod:`sphval.harness.batches`); the others to do are left pending and counted under
+    ``later``. The manifest still lists every run of the experiment.
 
     ``backend``/``threads``: the execution of every run (default: the environment, and
     the cores divided among the local jobs; on a Dask cluster each worker's own cores).
@@ -274,20 +282,29 @@ def run_sweep(experiment: Experiment, results="results", jobs: int | None = None
     planned = plan(experiment, store, force=force, retry_failed=retry_failed,
                    max_particles=max_particles)
     todo = sorted([p for p in planned if p.todo], key=lambda p: -p.est.particle_steps)
+    later = 0
+    if keys is not None:
+        by_key = {p.run.key: p for p in todo}
+        chosen = [by_key[k] for k in dict.fromkeys(keys) if k in by_key]
+        later, todo = len(todo) - len(chosen), chosen
     client = pool = None
     if scheduler and todo:
         client = dask_client(scheduler)  # a bad address fails before anything is written
     store.root.mkdir(parents=True, exist_ok=True)
     store.write_manifest(experiment)
+    doing = {p.run.key for p in todo}
     for p in planned:
-        if p.state == CORRUPT:
+        if p.state == CORRUPT and p.run.key in doing:
             sys.stderr.write(f"sphval: redoing corrupt run {p.run.label} ({p.run.key}): "
                              f"{store.corrupt.get(p.run.key, 'files differ from its marker')}\n")
         if not p.todo:
             store.add_experiment(p.run.key, experiment.name, p.run.label, p.run.params,
                                  p.run.group)
-    counts = {"cached": len(planned) - len(todo), COMPLETED: 0, FAILED: 0,
-              "corrupt": sum(p.state == CORRUPT for p in planned), "elsewhere": 0}
+    counts = {"cached": len(planned) - len(todo) - later, COMPLETED: 0, FAILED: 0,
+              "corrupt": sum(p.state == CORRUPT and p.run.key in doing for p in planned),
+              "elsewhere": 0}
+    if keys is not None:
+        counts["later"] = later
     if not todo:
         store.write_index()
         return counts
