@@ -185,13 +185,16 @@ def sweep(name_or_path, *, results=DEFAULT_RESULTS, jobs: int | None = None,
                  Results(results))
 
 
-def report(name: str, *, results=DEFAULT_RESULTS, out=DEFAULT_REPORTS) -> Path:
+def report(name: str, *, results=DEFAULT_RESULTS, out=DEFAULT_REPORTS,
+           allow_missing: bool = False) -> Path:
     """Build the HTML report of the experiment ``name`` swept into ``results``, as
     ``sphval report NAME`` does: writes ``OUT/NAME/index.html`` (and its figures) and
-    returns that path. Never simulates. Raises :class:`SphvalError` when ``name`` was not
-    swept into ``results`` or ``out`` is unusable."""
+    returns that path; for ``paper``, its figure-by-figure gallery ``OUT/paper/README.md``
+    (``allow_missing``: with declared runs missing, said at its top). Never simulates.
+    Raises :class:`SphvalError` when ``name`` was not swept into ``results``, declared runs
+    are missing (the paper's layout) or ``out`` is unusable."""
     with input_errors():
-        return report_experiment(name, results, out)
+        return report_experiment(name, results, out, allow_missing)
 
 
 __all__ = ["Results", "Sweep", "sweep", "report", "RUN_FILTERS"]

@@ -33,6 +33,7 @@ from .batches import (
 from .cache import ResultStore
 from .check import report_verdict, run_check
 from .experiments import Experiment, load_experiment
+from .layouts import DEFAULT_LAYOUT, layout_builder
 from .sweep import (
     analyse_runs,
     check_scheduler,
@@ -66,12 +67,24 @@ def _results_dir(path, create: bool) -> Path:
 
 
 def _build_report(experiment_name: str, results, out_dir, verdict=None):
-    """sphval.report.build_report, imported here because the report stage (matplotlib)
-    takes a second to import and only the commands that build a report need it.
-    ``verdict``: the experiment's [check] gate (:func:`~sphval.harness.check.report_verdict`)."""
-    from ..report import build_report
+    """The experiment's report in its declared layout (``report = ...`` in its TOML,
+    :mod:`sphval.harness.layouts`; :func:`sphval.report.build_report` for the standard one),
+    imported here because the report stage (matplotlib) takes a second to import and only
+    the commands that build a report need it. ``verdict``: the experiment's [check] gate
+    (:func:`~sphval.harness.check.report_verdict`)."""
+    layout = _layout_of(experiment_name)
+    if layout != DEFAULT_LAYOUT:
+        return layout_builder(layout)(results, out_dir, experiment=experiment_name)
+    return layout_builder(DEFAULT_LAYOUT)(experiment_name, results, out_dir, verdict=verdict)
 
-    return build_report(experiment_name, results, out_dir, verdict=verdict)
+
+def _layout_of(name: str) -> str:
+    """The report layout a shipped experiment declares; the standard one for an experiment
+    that is only in the cache (no file of that name)."""
+    try:
+        return load_experiment(name).report
+    except ConfigError:
+        return DEFAULT_LAYOUT
 
 
 @dataclass
@@ -281,16 +294,39 @@ def check_swept(results, name: str) -> Path:
     return results
 
 
-def report_experiment(name: str, results=DEFAULT_RESULTS, out=None) -> Path:
+def report_experiment(name: str, results=DEFAULT_RESULTS, out=None,
+                      allow_missing: bool = False) -> Path:
     """``sphval report`` without its printing (``sphval.report`` calls it too): builds
-    OUT/NAME/index.html and returns its path."""
+    OUT/NAME/index.html and returns its path; for an experiment with its own layout (the
+    ``paper``: OUT/paper/README.md, :mod:`sphval.report.paper`) that layout, which may be
+    built without a cache (from its own committed runs) and, with ``allow_missing``, with
+    declared runs missing."""
+    check_slug("report", name)
+    layout = _layout_of(name)
+    if layout != DEFAULT_LAYOUT:
+        results = _results_dir(results, create=False)
+        out = prepare_dir(_report_out(out), "--out", create=False)
+        try:
+            return layout_builder(layout)(results if results.is_dir() else None, out,
+                                          experiment=name, allow_missing=allow_missing)
+        except RunDirError as exc:  # a run or a committed compact run is not what it claims
+            raise OutputError(f"report {name}: {exc}") from None
+    if allow_missing:
+        raise UsageError(f"--allow-missing: experiment {name!r} has the standard report, "
+                         "which already shows its missing runs")
     results = check_swept(results, name)
     out = prepare_dir(_report_out(out), "--out")
     return _build_report(name, results, out, verdict=_verdict_of(name, results))
 
 
 def cmd_report(args) -> int:
-    print(report_experiment(args.experiment, args.results, args.out))
+    try:
+        path = report_experiment(args.experiment, args.results, args.out, args.allow_missing)
+    except OutputError as exc:  # a layout that lists what is missing says it first
+        for line in getattr(exc, "lines", ()):
+            print(line, file=sys.stderr)
+        raise
+    print(path)
     return 0
 
 
@@ -384,7 +420,12 @@ def add_commands(subparsers) -> None:
     r = subparsers.add_parser("report", help="build the report of a swept experiment")
     r.add_argument("experiment", metavar="NAME")
     r.add_argument("--results", default=DEFAULT_RESULTS)
-    r.add_argument("--out", help="reports folder: writes OUT/NAME/index.html (default: reports)")
+    r.add_argument("--out", help="reports folder: writes OUT/NAME/index.html (default: reports); "
+                              "the paper's layout writes OUT/paper/README.md (--out docs: the "
+                              "committed gallery docs/paper/)")
+    r.add_argument("--allow-missing", action="store_true",
+                   help="paper layout: build the page with declared runs missing, saying "
+                        "which at its top (default: list them, exit 2, write nothing)")
     r.set_defaults(func=cmd_report)
 
     sc = subparsers.add_parser("scorecard", help="every scheme variant against every validation "
