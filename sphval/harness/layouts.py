@@ -1,8 +1,10 @@
-"""The report layouts an experiment may declare (``report = "NAME"`` at the top of its TOML), a registry of the harness.
+"""The report layouts an experiment may declare (``report = "NAME"`` at the top of its
+TOML): a registry of the harness.
 
 ``standard`` is the validation report of every experiment (:func:`sphval.report.build_report`);
 ``paper`` is the figure-by-figure page of Yang & Peng's paper
-(:func:`sphval.report.paper.build_paper_report`). The builders are imported on use: this
+(:func:`sphval.harness.reports.paper_report`, which builds it with
+:func:`sphval.report.paper.build_paper_report`). The builders are imported on use: this
 module is read when an experiment is loaded, which must not import matplotlib.
 """
 
@@ -17,7 +19,7 @@ DEFAULT_LAYOUT = "standard"
 #: layout name -> (module, function) of its builder
 LAYOUTS: dict[str, tuple[str, str]] = {
     "standard": ("sphval.report.build", "build_report"),
-    "paper": ("sphval.report.paper", "build_paper_report"),
+    "paper": ("sphval.harness.reports", "paper_report"),
 }
 
 

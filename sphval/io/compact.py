@@ -3,7 +3,7 @@
 A run of the paper's resolution writes hundreds of megabytes (particle snapshots as NumPy
 and VTK files). A gallery that a later session must rebuild without rerunning anything
 needs far less: the run's configuration, provenance, metrics and time series as they are,
-and its snapshots as water frames (:class:`sphval.validation.frames.Frame`: a wet/dry
+and its snapshots as water frames (:class:`sphval.io.frames.Frame`: a wet/dry
 raster on the run's own Δx, a few kB a frame). The layout of ``<dir>/`` ::
 
     compact.json      format, key, label, frame times, raster shape and cell, and the
@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..validation.frames import Frame, raster_shape, rasterize
+from .frames import Frame, raster_shape, rasterize
 from . import rundir
 from .atomic import replace_dir
 from .rundir import RunDirError

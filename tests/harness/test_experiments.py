@@ -157,9 +157,15 @@ def test_shipped_contents():
     assert keys(paper_db1) & keys(res)  # the default run is resolution's a/100
     assert {r.key for r in three_res.runs if r.cfg.case == "column-3d" and r.cfg.dx == 0.01} \
         <= keys(paper)
-    assert all(r.cfg.dx == (0.01 if r.cfg.dim == 3 else 0.001) for r in paper.runs)
+    # the paper's spacings; the 2D centre-line section of the 3D case at the 3D spacing
+    assert all(r.cfg.dx == (0.01 if r.cfg.dim == 3 or r.cfg.case == "column-3d-section"
+                            else 0.001) for r in paper.runs)
     assert {r.cfg.case for r in paper.runs} == {"dry-bed-1", "dry-bed-2", "wet-bed", "hydrostatic-tank",
-                                                "column-3d"}
+                                                "column-3d", "column-3d-section"}
+    # Fig. 6: the wet bed in the paper's scheme with both of its kernels
+    assert {r.cfg.kernel for r in paper.runs if r.cfg.case == "wet-bed"
+            and r.cfg.density_diffusion == "none"} == {"double-cosine", "gaussian"}
+    assert paper.report == "paper"
     three = load_experiment("3d")
     assert {r.cfg.case for r in three.runs} == {"column-3d", "yeh-petroff-3d"}
     assert any(r.cfg.kernel == "double-cosine" and r.cfg.density_diffusion == "none"

@@ -16,7 +16,7 @@ import pytest
 
 from sphval.api.errors import SphvalError, input_errors
 from sphval.validation import paper_claims as pc
-from sphval.validation.frames import Frame, close_one_cell
+from sphval.io.frames import Frame, close_one_cell
 from sphval.validation.impact import SMOOTHING_S
 
 # ----------------------------------------------------------------------------- 2D tank

@@ -21,15 +21,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Sequence
 
-from ...harness.cache import SOLVER_SCHEMA
-from ...harness.experiments import Experiment, load_experiment
-from ...io.atomic import OutputError, replace_dir
 from ... import __version__
+from ...io.atomic import OutputError, replace_dir
 from . import page
-from .sources import Missing, find_missing, gather
+from .sources import DeclaredRun, Missing, find_missing, gather
 
-__all__ = ["GALLERY_FILES", "MissingRunsError", "build_paper_report", "missing_message"]
+__all__ = ["DeclaredRun", "GALLERY_FILES", "MissingRunsError", "build_paper_report",
+           "missing_message"]
 
 GALLERY_FILES = {"README.md", "gallery.json", "figures", "runs"}
 
@@ -42,45 +42,46 @@ class MissingRunsError(OutputError):
         self.lines = lines
 
 
-def missing_message(exp: Experiment, missing: list[Missing]) -> list[str]:
-    """One line per missing run (label, key, why), then the commands that make them."""
+def missing_message(target: str, missing: Sequence[Missing]) -> list[str]:
+    """One line per missing run (label, key, why), then the commands that make them;
+    ``target`` is how ``sphval sweep`` names the experiment."""
     lines = [f"  {m.spec.label}  [{m.spec.key}]  {m.why}" for m in missing]
-    src = exp.name if exp.path is None or exp.name == "paper" else str(exp.path)
-    lines.append(f"make them with: sphval sweep {src}   (sphval sweep {src} --dry-run shows "
-                 "the cost and the session-sized batches)")
+    lines.append(f"make them with: sphval sweep {target}   (sphval sweep {target} --dry-run "
+                 "shows their cost and the session-sized batches: --batch 1 is the next "
+                 "session's work)")
     if any(m.why.startswith("failed") for m in missing):
-        lines.append(f"failed runs are rerun with: sphval sweep {src} --retry-failed")
+        lines.append(f"failed runs are rerun with: sphval sweep {target} --retry-failed")
     return lines
 
 
-def build_paper_report(results="results", out="reports", experiment="paper",
-                       allow_missing: bool = False) -> Path:
-    """Build ``OUT/paper/README.md`` (module docstring); returns its path.
-
-    ``experiment``: the experiment's name or TOML path (its runs are what the page shows;
-    tests pass a coarse copy). Raises :class:`MissingRunsError` when runs are missing and
-    not ``allow_missing``: nothing is written then.
+def build_paper_report(declared: Sequence[DeclaredRun], name: str, sweep_target: str,
+                       results, out, solver_schema: int, allow_missing: bool = False) -> Path:
+    """Build ``OUT/paper/README.md`` (module docstring) for the experiment ``name`` whose
+    runs are ``declared``; returns its path. ``results``: the result cache (None: none);
+    ``sweep_target``: how ``sphval sweep`` names the experiment, for the missing runs'
+    commands. Raises :class:`MissingRunsError` when runs are missing and not
+    ``allow_missing``: nothing is written then.
     """
-    exp = load_experiment(experiment)
+    declared = list(declared)
     target = Path(out) / "paper"
     old_runs = target / "runs"
     results = Path(results) if results is not None else None
-    missing = find_missing(exp, results, old_runs)
+    missing = find_missing(declared, results, old_runs)
     if missing and not allow_missing:  # before anything is created
-        raise MissingRunsError(f"report paper: {len(missing)} of {len(exp.runs)} declared runs "
-                               "are missing; nothing written", missing_message(exp, missing))
+        raise MissingRunsError(f"report paper: {len(missing)} of {len(declared)} declared runs "
+                               "are missing; nothing written", missing_message(sweep_target, missing))
 
     def build(tmp: Path) -> Path:
-        runs, missing = gather(exp, results, old_runs, tmp / "runs")
-        text, figures = page.render(exp, runs, missing, tmp / "figures")
+        runs, missing = gather(declared, results, old_runs, tmp / "runs")
+        text, figures = page.render(declared, runs, missing, tmp / "figures")
         (tmp / "README.md").write_text(text, encoding="utf-8")
+        present = {r.spec.key for r in runs}
         manifest = {
-            "experiment": exp.name,
+            "experiment": name,
             "sphval_version": __version__,
-            "solver_schema": SOLVER_SCHEMA,
-            "runs": {s.key: {"label": s.label, "group": s.group,
-                             "present": s.key in {r.spec.key for r in runs}}
-                     for s in exp.runs},
+            "solver_schema": solver_schema,
+            "runs": {s.key: {"label": s.label, "group": s.group, "present": s.key in present}
+                     for s in declared},
             "figures": figures,
         }
         (tmp / "gallery.json").write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n",

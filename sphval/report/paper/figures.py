@@ -1,7 +1,7 @@
 """The paper report's figures, drawn from compact runs (water frames and time series).
 
 Each function draws one figure of the page and writes it as a PNG through ``save``. The
-panels show the water as the frames hold it (:mod:`sphval.validation.frames`): wet cells of
+panels show the water as the frames hold it (:mod:`sphval.io.frames`): wet cells of
 the run's Δx, coloured by the mean particle speed, with the shallow-water solution's depth
 drawn over the 2D panels where one exists.
 """
@@ -18,7 +18,7 @@ from matplotlib.patches import Rectangle
 
 from ...io.compact import CompactRun
 from ...validation import analytical
-from ...validation.frames import Frame
+from ...io.frames import Frame
 from ...validation.reference import PRIMARY_FRONT_REFERENCE, load_reference
 
 __all__ = ["save_figure", "front_dry_bed_1", "snapshots_2d", "fronts_2d", "views_3d",

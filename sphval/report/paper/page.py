@@ -13,10 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
-from ...harness.experiments import Experiment
 from . import claims as C
 from . import figures as F
-from .sources import Missing, PaperRun
+from .sources import DeclaredRun, Missing, PaperRun
 
 __all__ = ["PANEL_TIMES_2D", "PANEL_TIMES_3D", "render"]
 
@@ -268,7 +267,7 @@ def section_tank(runs, missing, figdir: Path) -> Section:
 SECTIONS = (section_fig4, section_fig5, section_fig6, section_fig89, section_tank)
 
 
-def render(exp: Experiment, runs: list[PaperRun], missing: list[Missing],
+def render(declared: Sequence[DeclaredRun], runs: list[PaperRun], missing: list[Missing],
            figdir: Path) -> tuple[str, list[str]]:
     """The page's Markdown and the figure files it references."""
     figdir.mkdir(parents=True, exist_ok=True)
@@ -285,7 +284,7 @@ def render(exp: Experiment, runs: list[PaperRun], missing: list[Missing],
              "`sphval report paper --out docs` (from the result cache, or from `runs/` here "
              "without rerunning anything).", ""]
     if missing:
-        lines += [f"> **Incomplete: {len(missing)} of {len(exp.runs)} declared runs are not "
+        lines += [f"> **Incomplete: {len(missing)} of {len(declared)} declared runs are not "
                   "here yet** (listed in their sections and under Runs); `sphval sweep paper "
                   "--dry-run` shows what they cost and how they split into sessions.", ""]
     lines += [f"Claims measured: {len(verdicts)}; matching the paper: {n_pass}; not matching: "
@@ -303,7 +302,7 @@ def render(exp: Experiment, runs: list[PaperRun], missing: list[Missing],
               "(`gallery.json` lists them; a test checks them against the declaration).", ""]
     present = {r.spec.key: r for r in runs}
     rows = []
-    for spec in exp.runs:
+    for spec in declared:
         r = present.get(spec.key)
         if r is None:
             why = next(m.why for m in missing if m.spec.key == spec.key)

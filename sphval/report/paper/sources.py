@@ -3,8 +3,12 @@
 A run is taken from the result cache when it completed there (and compacted:
 :mod:`sphval.io.compact`), else from the gallery's own ``runs/KEY/`` folder written by an
 earlier build (a committed gallery rebuilds from it without any cache), else it is missing.
-A run that failed in the cache is missing too, with its reason: a failed run is not a
-result.
+A run that failed in the cache, or whose files no longer match its marker, is missing too,
+with its reason: a failed run is not a result.
+
+The report stage sits below the harness, so the declared runs come in as plain
+:class:`DeclaredRun` records (the harness makes them from the experiment:
+:mod:`sphval.harness.reports`) and the cache is read through :mod:`sphval.io` only.
 """
 
 from __future__ import annotations
@@ -12,104 +16,116 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...harness.cache import COMPLETED, FAILED, ResultStore
-from ...harness.experiments import Experiment, RunSpec
-from ...io.compact import CompactRun, compact_files, read_compact
-from ...io.rundir import RunDirError
+from ...io import rundir
+from ...io.compact import MANIFEST, CompactRun, compact_files, read_compact
+from ...io.rundir import CorruptRunError
 from ...io.verify import verify_run
 
-__all__ = ["PaperRun", "Missing", "scheme_of", "role_of", "gather", "find_missing"]
+__all__ = ["DeclaredRun", "Missing", "PaperRun", "find_missing", "gather"]
 
 
-def scheme_of(spec: RunSpec) -> str:
-    """The named scheme of a declared run: its swept ``scheme`` value, else its group's
-    ("paper-scheme..." groups set ``scheme = "paper"`` in their base)."""
-    swept = spec.params.get("scheme")
-    if swept:
-        return str(swept)
-    return "paper" if spec.group.startswith("paper-scheme") else "default"
+@dataclass(frozen=True)
+class DeclaredRun:
+    """One run the experiment declares: its cache key, label and group, and its role in
+    the figures: (case, named scheme, kernel)."""
 
+    key: str
+    label: str
+    group: str
+    case: str
+    scheme: str  # "paper" or "default"
+    kernel: str
 
-def role_of(spec: RunSpec) -> tuple[str, str, str]:
-    """(case, scheme, kernel): how the figures name a run."""
-    return (spec.cfg.case, scheme_of(spec), spec.cfg.kernel)
+    @property
+    def role(self) -> tuple[str, str, str]:
+        return (self.case, self.scheme, self.kernel)
 
 
 @dataclass
 class PaperRun:
-    spec: RunSpec
+    spec: DeclaredRun
     run: CompactRun
     source: str  # "cache" or "gallery"
 
     @property
     def role(self) -> tuple[str, str, str]:
-        return role_of(self.spec)
+        return self.spec.role
 
 
 @dataclass(frozen=True)
 class Missing:
-    spec: RunSpec
-    why: str  # "not run" or "failed: reason"
+    spec: DeclaredRun
+    why: str  # "not run", "failed in the cache: reason", "corrupt in the cache: reason"
 
     @property
     def role(self) -> tuple[str, str, str]:
-        return role_of(self.spec)
+        return self.spec.role
 
 
-def _from_cache(store: ResultStore, spec: RunSpec) -> tuple[dict[str, bytes] | None, str | None]:
-    status = store.status(spec.key)
-    if status == FAILED:
-        reason = (store.run_info(spec.key) or {}).get("reason") or "see its run folder"
-        return None, f"failed in the cache: {str(reason).splitlines()[0]}"
-    if status != COMPLETED:
-        return None, None
-    run = verify_run(store.run_dir(spec.key), spec.key)
-    return compact_files(run, spec.key, spec.label), None
+def _cache_status(results: Path | None, key: str) -> tuple[str, str | None]:
+    """('completed' | 'failed' | 'corrupt' | 'pending', the reason for the middle two)."""
+    if results is None:
+        return "pending", None
+    d = results / "runs" / key
+    try:
+        status = rundir.verify_marker(d, key)
+    except (FileNotFoundError, NotADirectoryError):
+        return "pending", None
+    except (CorruptRunError, OSError) as exc:
+        return "corrupt", str(exc).splitlines()[0]
+    if status == rundir.FAILED:
+        info = rundir.load_json(d / rundir.RUN_INFO) or {}
+        return status, str(info.get("reason") or "see its run folder").splitlines()[0]
+    return status, None
 
 
-def gather(exp: Experiment, results: Path | None, gallery_runs: Path,
+def _why(status: str, reason: str | None) -> str:
+    if status == rundir.FAILED:
+        return f"failed in the cache: {reason}"
+    if status == "corrupt":
+        return f"corrupt in the cache: {reason}"
+    return "not run"
+
+
+def find_missing(declared: list[DeclaredRun], results: Path | None,
+                 gallery_runs: Path) -> list[Missing]:
+    """The declared runs :func:`gather` would not find. Reads only the cache's markers
+    and whether compact runs are present; writes nothing."""
+    out = []
+    for spec in declared:
+        status, reason = _cache_status(results, spec.key)
+        if status == rundir.COMPLETED or (gallery_runs / spec.key / MANIFEST).is_file():
+            continue
+        out.append(Missing(spec, _why(status, reason)))
+    return out
+
+
+def gather(declared: list[DeclaredRun], results: Path | None, gallery_runs: Path,
            into: Path) -> tuple[list[PaperRun], list[Missing]]:
-    """Every declared run of ``exp`` as a compact run written under ``into/KEY/`` (the
-    gallery being built), from the cache ``results`` (may be None or absent) or the last
-    gallery's ``gallery_runs/KEY/``; the others as :class:`Missing`."""
-    store = ResultStore(results) if results is not None and Path(results).is_dir() else None
+    """Every declared run as a compact run written under ``into/KEY/`` (the gallery being
+    built), from the cache ``results`` (None: no cache) or the last gallery's
+    ``gallery_runs/KEY/``; the others as :class:`Missing`."""
     found: list[PaperRun] = []
     missing: list[Missing] = []
-    for spec in exp.runs:
-        files, why = _from_cache(store, spec) if store is not None else (None, None)
+    for spec in declared:
+        status, reason = _cache_status(results, spec.key)
+        files: dict[str, bytes] | None = None
         source = "cache"
-        if files is None:
+        if status == rundir.COMPLETED and results is not None:
+            run = verify_run(results / "runs" / spec.key, spec.key)
+            files = compact_files(run, spec.key, spec.label)
+        else:
             old = gallery_runs / spec.key
-            if (old / "compact.json").is_file():
+            if (old / MANIFEST).is_file():
                 read_compact(old, spec.key)  # verified before it is copied
                 files = {p.name: p.read_bytes() for p in sorted(old.iterdir()) if p.is_file()}
                 source = "gallery"
         if files is None:
-            missing.append(Missing(spec, why or "not run"))
+            missing.append(Missing(spec, _why(status, reason)))
             continue
         dest = into / spec.key
         dest.mkdir(parents=True)
         for name, data in files.items():
             (dest / name).write_bytes(data)
-        try:
-            found.append(PaperRun(spec, read_compact(dest, spec.key), source))
-        except RunDirError as exc:  # pragma: no cover - we just wrote it
-            raise RunDirError(f"compact run {spec.key}: {exc}") from None
+        found.append(PaperRun(spec, read_compact(dest, spec.key), source))
     return found, missing
-
-
-def find_missing(exp: Experiment, results: Path | None, gallery_runs: Path) -> list[Missing]:
-    """The declared runs that :func:`gather` would not find (nothing is read but statuses
-    and the presence of compact runs; nothing is written)."""
-    store = ResultStore(results) if results is not None and Path(results).is_dir() else None
-    out = []
-    for spec in exp.runs:
-        status = store.status(spec.key) if store is not None else None
-        if status == COMPLETED or (gallery_runs / spec.key / "compact.json").is_file():
-            continue
-        why = "not run"
-        if status == FAILED:
-            reason = (store.run_info(spec.key) or {}).get("reason") if store else None
-            why = f"failed in the cache: {str(reason or 'see its run folder').splitlines()[0]}"
-        out.append(Missing(spec, why))
-    return out

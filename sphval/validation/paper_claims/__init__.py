@@ -5,7 +5,7 @@ no roll-up and no splash (Fig. 5); the wet bed's front rolls up, more clearly wi
 Gaussian kernel, whose second roll-up is higher (Fig. 6); the 3D flow is like the 2D one
 before the column, splashes at the column, passes on both sides, meets at the end wall and
 flows back onto the column (Figs. 8-9). Each function here turns one figure's words into
-:class:`Claim` objects: a measure defined on :class:`~sphval.validation.frames.Frame`
+:class:`Claim` objects: a measure defined on :class:`~sphval.io.frames.Frame`
 sequences (and on time series where the claim is about a force or a front), a number, a
 criterion argued from the raster or the physics (never from a run), and a verdict
 ("pass", "fail", or "n/a" when the data cannot decide). ``docs/paper-claims.md`` lists them.

@@ -1,6 +1,6 @@
 """The result type of a paper claim, the shared thresholds, and the checks of the inputs.
 
-Every threshold below is argued from the raster (:mod:`sphval.validation.frames`) or from
+Every threshold below is argued from the raster (:mod:`sphval.io.frames`) or from
 the physics of the flow, never from a run's result; ``docs/paper-claims.md`` restates them.
 """
 
@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from ...io.frames import Frame
 from ...solver.errors import ConfigError
-from ..frames import Frame
 
 # --- raster thresholds (in cells of the frames, i.e. of the run's dx) ---------------------
 # The smallest vertical gap that is air. ``frames.rasterize`` closes the occupied cells by one

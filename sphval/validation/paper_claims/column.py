@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..frames import Frame
+from ...io.frames import Frame
 from ..impact import SMOOTHING_S, moving_average
 from .claim import (
     MIN_FRAMES,

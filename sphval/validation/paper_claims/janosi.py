@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..frames import Frame
+from ...io.frames import Frame
 from .claim import (
     HEIGHT_RESOLUTION_CELLS,
     MIN_AIR_CELLS,

@@ -1,4 +1,4 @@
-"""Shapes of the water in a :class:`~sphval.validation.frames.Frame`: the main body, the air
+"""Shapes of the water in a :class:`~sphval.io.frames.Frame`: the main body, the air
 under it, the air pockets of an overturning front, detached water, and the fronts.
 
 Index conventions are the frame's: axis 0 is x (from the reservoir's back wall), the last
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from ..frames import Frame
+from ...io.frames import Frame
 from .claim import MIN_AIR_CELLS
 
 
