@@ -36,9 +36,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .frames import Frame, raster_shape, rasterize
 from . import rundir
 from .atomic import replace_dir
+from .frames import Frame, raster_shape, rasterize
 from .rundir import RunDirError
 from .verify import VerifiedRun, verify_config
 

@@ -20,8 +20,8 @@ top which runs it lacks and draws what there is.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from ... import __version__
 from ...io.atomic import OutputError, replace_dir

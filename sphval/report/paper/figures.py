@@ -9,16 +9,16 @@ drawn over the 2D panels where one exists.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from ...io.compact import CompactRun
-from ...validation import analytical
 from ...io.frames import Frame
+from ...validation import analytical
 from ...validation.reference import PRIMARY_FRONT_REFERENCE, load_reference
 
 __all__ = ["save_figure", "front_dry_bed_1", "snapshots_2d", "fronts_2d", "views_3d",
@@ -55,7 +55,7 @@ def front_dry_bed_1(runs: Sequence[tuple[str, CompactRun, float | None]], path: 
     single time shift, with Martin & Moyce's Table 2 (n^2 = 2)."""
     ref = load_reference(PRIMARY_FRONT_REFERENCE)
     fig, axes = _subplots(1, 2, figsize=(10, 3.8), sharey=True)
-    for ax, shifted in zip(axes, (False, True)):
+    for ax, shifted in zip(axes, (False, True), strict=True):
         ax.plot(ref.x, ref.y, "ko", ms=4, mfc="none", label="Martin & Moyce (1952), Table 2")
         for label, run, shift in runs:
             d1 = float(run.config["column_width"])

@@ -9,9 +9,10 @@ matches the paper, and each run's cost with a link to its compact run folder.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from . import claims as C
 from . import figures as F
