@@ -145,14 +145,14 @@ def _read_run(run_dir: Path) -> tuple[dict, dict, pd.DataFrame]:
 
 
 # ----------------------------------------------------------------------------- JSON
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
     """Recursively convert to JSON types; NaN/inf become None."""
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return [_jsonable(v) for v in obj.tolist()]
+        return [jsonable(v) for v in obj.tolist()]
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
     if isinstance(obj, (int, np.integer)):
@@ -251,7 +251,7 @@ def compare_run(run_dir, reference: str | None = None) -> dict:
     for target in TARGETS.values():
         result["summary"].update(target.summary(result))
 
-    result = _jsonable(result)
+    result = jsonable(result)
     _write_json_atomic(run_dir / rundir.METRICS, result)
     rundir.update_marker(run_dir, [rundir.METRICS])  # a marked run vouches for its metrics
     return result

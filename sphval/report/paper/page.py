@@ -27,6 +27,8 @@ PANEL_TIMES_2D = (0.1, 0.2, 0.3, 0.4)
 #: Panel times [s] of Figs. 8-9: the front at the column (~0.15 s), past it, at the end wall,
 #: and the backflow onto the column.
 PANEL_TIMES_3D = (0.1, 0.2, 0.3, 0.4, 0.6, 0.8)
+#: Height of the 2D panels [m]: the reservoir's 0.15 m and a little above
+SNAPSHOT_Z_MAX = 0.16
 
 SCHEME_NAMES = {"paper": "paper's scheme", "default": "default scheme"}
 KERNEL_NAMES = {"double-cosine": "double cosine", "gaussian": "Gaussian",
@@ -165,17 +167,25 @@ def section_fig5(runs, missing, figdir: Path) -> Section:
     here = _pick(runs, "dry-bed-2")
     s.body += _missing_note(missing, "dry-bed-2")
     if here:
-        rows = [(_label(r), r.run) for r in here]
-        s.body += _fig(F.snapshots_2d(rows, PANEL_TIMES_2D, figdir / "fig5_snapshots.png", 0.16),
-                       "Water coloured by speed at the panel times; the dotted line is Ritter's "
-                       "shallow-water depth.")
-        s.body += _fig(F.fronts_2d(rows, figdir / "fig5_front.png"),
-                       "The front against Ritter's 2√(gH1) t while it is inside the tank.")
-        s.body += _shallow_water_table(here)
+        s.body += _surge_figures(here, figdir, "fig5", "Water coloured by speed at the panel "
+                                 "times; the dotted line is Ritter's shallow-water depth.",
+                                 "The front against Ritter's 2√(gH1) t while it is inside "
+                                 "the tank.")
         for r in here:
             s.claims += C.dry_bed_2_claims(r)
     s.body += _cost_lines(here)
     return s
+
+
+def _surge_figures(here: Sequence[PaperRun], figdir: Path, stem: str, snap_caption: str,
+                   front_caption: str) -> list[str]:
+    """Figs. 5 and 6 alike: the snapshot panels, the front against the shallow-water
+    solution, and its errors."""
+    rows = [(_label(r), r.run) for r in here]
+    return (_fig(F.snapshots_2d(rows, PANEL_TIMES_2D, figdir / f"{stem}_snapshots.png",
+                                SNAPSHOT_Z_MAX), snap_caption)
+            + _fig(F.fronts_2d(rows, figdir / f"{stem}_front.png"), front_caption)
+            + _shallow_water_table(here))
 
 
 def _shallow_water_table(here: Sequence[PaperRun]) -> list[str]:
@@ -200,13 +210,10 @@ def section_fig6(runs, missing, figdir: Path) -> Section:
                                                          r.role[2] != "double-cosine"))
     s.body += _missing_note(missing, "wet-bed")
     if here:
-        rows = [(_label(r), r.run) for r in here]
-        s.body += _fig(F.snapshots_2d(rows, PANEL_TIMES_2D, figdir / "fig6_snapshots.png", 0.16),
-                       "Rows: 6a the paper's scheme with the double cosine, 6b with the "
-                       "Gaussian, and the default scheme; the dotted line is Stoker's depth.")
-        s.body += _fig(F.fronts_2d(rows, figdir / "fig6_front.png"),
-                       "The front against Stoker's bore while it is inside the tank.")
-        s.body += _shallow_water_table(here)
+        s.body += _surge_figures(here, figdir, "fig6", "Columns: 6a the paper's scheme with the "
+                                 "double cosine, 6b with the Gaussian, and the default scheme; "
+                                 "the dotted line is Stoker's depth.",
+                                 "The front against Stoker's bore while it is inside the tank.")
         for r in here:
             s.claims += C.wet_bed_claims(r)
         dc = _pick(here, "wet-bed", "paper", "double-cosine")

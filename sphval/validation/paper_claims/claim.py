@@ -15,6 +15,7 @@ import numpy as np
 
 from ...io.frames import Frame
 from ...solver.errors import ConfigError
+from ..compare import jsonable
 
 # --- raster thresholds (in cells of the frames, i.e. of the run's dx) ---------------------
 # The smallest vertical gap that is air. ``frames.rasterize`` closes the occupied cells by one
@@ -92,23 +93,6 @@ class Claim:
             "paper_value": self.paper_value, "paper_note": self.paper_note,
             "detail": jsonable(self.detail),
         }
-
-
-def jsonable(obj: Any) -> Any:
-    """``obj`` with numpy scalars and arrays turned into floats, ints and lists, and
-    non-finite floats into None."""
-    if isinstance(obj, Mapping):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple, np.ndarray)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    return obj
 
 
 def number(v: float | None) -> float | None:
