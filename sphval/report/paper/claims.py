@@ -58,6 +58,10 @@ def _wrap(r: PaperRun | str, c: Any) -> Claim:
                  detail=dict(c.detail or {}))
 
 
+def _num(v: Any) -> str:
+    return "–" if v is None else f"{float(v):.3g}"
+
+
 def dry_bed_1_agreement(r: PaperRun) -> Claim:
     """Fig. 4: "the results agree with the experiment", as the RMS front error after the
     best single time shift (the release of the experiment was not instantaneous: every code
@@ -72,7 +76,9 @@ def dry_bed_1_agreement(r: PaperRun) -> Claim:
         value=value, unit="", criterion=f"≤ {FRONT_SHIFTED_LIMIT} (the experiment's own scatter)",
         verdict=verdict, paper_value=None,
         paper_note="the paper shows the curves and gives no error",
-        reason=None if value is not None else "no front metrics",
+        reason=("no front metrics" if value is None else
+                f"as run {_num(sm.get('front_rms_Z'))}, leading the experiment by ΔT = "
+                f"{_num(sm.get('best_shift_T'))}: its release was not instantaneous"),
         detail={"rms_unshifted": sm.get("front_rms_Z"), "best_shift_T": sm.get("best_shift_T")})
 
 

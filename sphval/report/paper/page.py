@@ -101,7 +101,8 @@ def _claims_lines(claims: Sequence[C.Claim]) -> list[str]:
         value = _fmt(c.value) + (f" {c.unit}" if c.unit and c.value is not None else "")
         paper = (f"the paper's value: {_fmt(c.paper_value)}" if c.paper_value is not None
                  else (c.paper_note or ""))
-        lines.append(f"- **{c.verdict}** ({c.run_label}): {c.statement} *Measured:* {c.measure} "
+        statement = c.statement if c.statement.rstrip().endswith((".", ")")) else c.statement + "."
+        lines.append(f"- **{c.verdict}** ({c.run_label}): {statement} *Measured:* {c.measure} "
                      f"= **{value}**" + (f" ({c.reason})" if c.reason else "") + ". "
                      f"*Criterion:* {c.criterion}." + (f" *Paper:* {paper}." if paper else ""))
     lines.append("")
@@ -152,7 +153,7 @@ def section_fig4(runs, missing, figdir: Path) -> Section:
             sm = (r.run.metrics or {}).get("summary") or {}
             rows.append([_label(r), sm.get("front_rms_Z"), sm.get("front_max_abs_Z"),
                          sm.get("best_shift_T"), sm.get("front_rms_Z_shifted")])
-        s.body += _table(["run", "RMS ΔX as run", "max |ΔX|", "best shift ΔT",
+        s.body += _table(["run", "RMS ΔX as run", "largest ΔX as run", "best shift ΔT",
                           "RMS ΔX after the shift"], rows)
         for r in here:
             s.claims.append(C.dry_bed_1_agreement(r))
