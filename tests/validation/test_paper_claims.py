@@ -296,9 +296,11 @@ def slab(front: float, depth: int = 5) -> np.ndarray:
 
 
 def column_frames(both_sides: bool = True, meet: bool = True, wake_early: bool = False,
-                  run_up: int = 15) -> list[Frame]:
+                  run_up: int = 15, backflow: bool = False) -> list[Frame]:
     """Before the column: a slab advancing 0.5 .. 0.8 m; then the flow against the column
-    (run-up cells on its face), past it on one or both sides, reaching the end wall."""
+    (run-up cells on its face), past it on one or both sides, reaching the end wall; with
+    ``backflow`` a last frame (t = 0.32 s) in which the returned water fills the column's
+    shadow from the end wall to its back face."""
     out = [frame3d(0.04 * (k + 1), slab(0.5 + 0.1 * k)) for k in range(4)]  # t 0.04..0.16
     for k, reach in enumerate((1.2, 1.6, 1.6)):  # t 0.2, 0.24, 0.28
         w = slab(0.9)  # up to the column's face (x = 0.9 m)
@@ -311,6 +313,10 @@ def column_frames(both_sides: bool = True, meet: bool = True, wake_early: bool =
         if wake_early and k == 1:
             w[I1:I1 + 6, J0:J1, :3] = True
         out.append(frame3d(0.2 + 0.04 * k, w))
+    if backflow:
+        w = out[-1].wet.copy()
+        w[I1:, J0:J1, :3] = True  # the shadow, back face to end wall
+        out.append(frame3d(0.32, w))
     return out
 
 
@@ -356,10 +362,21 @@ def test_3d_streams_meet_at_the_end_wall():
     assert never.verdict == "n/a"
 
 
+def test_3d_backflow_reaches_the_back_face():
+    c = pc.backflow_reaches_claim(column_frames(backflow=True), COL)
+    assert c.verdict == "pass" and c.value == pytest.approx(0.32)
+    assert c.detail["t_meet_s"] == pytest.approx(0.28)
+    never = pc.backflow_reaches_claim(column_frames(), COL)  # the shadow stays dry behind
+    assert never.verdict == "fail" and never.value is None
+    assert never.detail["frames"][0]["shadow_filled_fraction"] < 1.0
+    no_meet = pc.backflow_reaches_claim(column_frames(meet=False, backflow=False), COL)
+    assert no_meet.verdict == "n/a"
+
+
 def test_3d_before_the_column_only_is_not_applicable():
     frames = column_frames()[:4]
     claims = pc.column_3d_claims(frames, COL)
-    assert [c.verdict for c in claims] == ["n/a"] * 5
+    assert [c.verdict for c in claims] == ["n/a"] * 6
 
 
 def force(t, negative_from=0.6, negative_for=0.2):
@@ -389,12 +406,12 @@ def test_claims_of_a_whole_3d_run_in_order():
     t = np.arange(0.0, 1.0, 0.005)
     t2 = np.linspace(0.0, 0.3, 61)
     x2 = np.interp(t2, [0.0, 0.04, 0.16, 0.3], [0.4, 0.5, 0.8, 1.15])
-    claims = pc.column_3d_claims(column_frames(), COL, section_t=t2, section_front=x2,
-                                 force_t=t, force_x=force(t))
+    claims = pc.column_3d_claims(column_frames(backflow=True), COL, section_t=t2,
+                                 section_front=x2, force_t=t, force_x=force(t))
     assert [c.key for c in claims] == ["column-3d-like-2d", "column-3d-splash",
                                        "column-3d-both-sides", "column-3d-streams-meet",
-                                       "column-3d-backflow"]
-    assert [c.verdict for c in claims] == ["pass"] * 5
+                                       "column-3d-backflow-reaches", "column-3d-backflow"]
+    assert [c.verdict for c in claims] == ["pass"] * 6
     assert all(c.figure == "8-9" and type(c.value) is float for c in claims)
     json.dumps([c.as_dict() for c in claims])
 

@@ -42,6 +42,7 @@ from .column import (
     SPLASH_RATIO,
     ColumnRun,
     backflow_claim,
+    backflow_reaches_claim,
     both_sides_claim,
     column_3d_claims,
     column_run,
@@ -65,7 +66,7 @@ __all__ = [
     "FRONT_AGREEMENT_FRACTION", "FRONT_RESOLUTION_CELLS", "HEIGHT_RESOLUTION_CELLS",
     "MIN_AIR_CELLS", "MIN_FRAMES", "PAPER_GIVES_NO_VALUE", "SPLASH_RATIO", "WALL_CELLS",
     "AirPocket", "Claim", "ClaimInputError", "ColumnRun", "RollUp", "air_pockets", "air_runs",
-    "backflow_claim", "both_sides_claim", "column_3d_claims", "column_run", "dry_bed_claims",
+    "backflow_claim", "backflow_reaches_claim", "both_sides_claim", "column_3d_claims", "column_run", "dry_bed_claims",
     "kernel_comparison_claims", "like_2d_claim", "main_body", "roll_ups", "splash_claim",
     "streams_meet_claim", "surge_frames", "wet_bed_claims",
 ]

@@ -378,6 +378,52 @@ def streams_meet_claim(frames: Sequence[Frame] | ColumnRun, config: Mapping[str,
 
 
 # ------------------------------------------------------------------------------ (e)
+def backflow_reaches_claim(frames: Sequence[Frame] | ColumnRun,
+                           config: Mapping[str, Any]) -> Claim:
+    """``column-3d-backflow-reaches``: "the backflow hits the column again", from the frames.
+
+    After the streams meet at the end wall (:func:`streams_meet_claim`'s ``t_meet``), the
+    first frame in which the main body fills the column's shadow (y0 <= y <= y1) in every x
+    column from the column's back face (x1) to the end wall: water returned from the wall
+    stands against the back face. The value is that time. Pass when it happens; "n/a" when
+    the streams do not meet in the frames; fail when the frames go on past the meeting and it
+    never happens.
+    """
+    run = _run(frames, config)
+    geom = run.geom
+    statement = "The two streams flow back from the end wall and hit the column again (Figs. 8-9)."
+    measure = ("first time after the streams meet at the end wall that the column's shadow is "
+               "wet all the way from the end wall to the column's back face [s]")
+    crit = ("pass when it happens within the run: the returning water then stands against "
+            "the column's back face (the net force need not turn: the reservoir still pushes "
+            "on the front face; see column-3d-backflow)")
+    meet = streams_meet_claim(run, config)
+    t_meet = meet.detail.get("t_meet_s") if meet.detail else None
+    if t_meet is None:
+        return Claim("column-3d-backflow-reaches", _FIG, statement, measure, None, "s", crit,
+                     "n/a", "the streams do not meet at the end wall in the frames")
+    xc, yc = run.xc(), run.yc()
+    between = (xc >= geom.x1) & (xc <= geom.length)
+    shadow = (yc >= geom.y0) & (yc <= geom.y1)
+    per_frame = []
+    for c in run.frames:
+        if c.frame.t < t_meet:
+            continue
+        filled = np.asarray(c.body[np.ix_(between, shadow)].any(axis=(1, 2)))
+        frac = float(filled.mean()) if filled.size else 0.0
+        per_frame.append(dict(t_s=c.frame.t, shadow_filled_fraction=frac))
+        if filled.size and filled.all():
+            return Claim("column-3d-backflow-reaches", _FIG, statement, measure, c.frame.t, "s",
+                         crit, "pass", f"the shadow is wet from the end wall to the back face "
+                         f"at t = {c.frame.t:.3f} s (the streams met at {t_meet:.3f} s)",
+                         detail=dict(frames=per_frame, t_meet_s=t_meet))
+    return Claim("column-3d-backflow-reaches", _FIG, statement, measure, None, "s", crit, "fail",
+                 f"up to t = {run.frames[-1].frame.t:.3f} s the shadow is never wet all the way "
+                 "from the end wall to the back face", detail=dict(frames=per_frame,
+                                                                   t_meet_s=t_meet))
+
+
+# ------------------------------------------------------------------------------ (f)
 def backflow_claim(t: Any, force_x: Any, config: Mapping[str, Any]) -> Claim:
     """``column-3d-backflow``: "the backflow hits the column again".
 
@@ -393,7 +439,8 @@ def backflow_claim(t: Any, force_x: Any, config: Mapping[str, Any]) -> Claim:
     geom = Geometry3D.from_config(config)
     tt, ff = check_series(t, force_x, "the column's force")
     hold = max(BACKFLOW_HOLD_S, geom.length / geom.sound_speed)
-    statement = "The two streams flow back from the end wall and hit the column again (Figs. 8-9)."
+    statement = ("The backflow strikes the column hard enough to turn the net force upstream "
+                 "(a consequence the paper does not state; Figs. 8-9).")
     measure = ("first time after the first force peak that the column's smoothed streamwise "
                f"force turns negative and stays negative for {hold:.3f} s [s]")
     crit = (f"pass when it happens: a negative force is water pushing the column upstream, i.e. "
@@ -447,13 +494,15 @@ def column_3d_claims(frames: Sequence[Frame], config: Mapping[str, Any], *,
                      force_t: Any = None, force_x: Any = None) -> list[Claim]:
     """All of Figs. 8-9's claims for one 3D run, in the paper's order: (a) like 2D (needs the
     section's front series, else "n/a"), (b) splash, (c) both sides, (d) streams meet,
-    (e) backflow (needs the force series, else "n/a")."""
+    (e) the backflow reaches the column (frames), (f) its force turns the net force upstream
+    (needs the force series, else "n/a")."""
     run = column_run(frames, config)
     out = [like_2d_claim(run, config, section_t, section_front), splash_claim(run, config),
-           both_sides_claim(run, config), streams_meet_claim(run, config)]
+           both_sides_claim(run, config), streams_meet_claim(run, config),
+           backflow_reaches_claim(run, config)]
     if force_t is None or force_x is None:
-        out.append(Claim("column-3d-backflow", _FIG, "The two streams flow back from the end "
-                         "wall and hit the column again (Figs. 8-9).", "first sustained "
+        out.append(Claim("column-3d-backflow", _FIG, "The backflow strikes the column hard "
+                         "enough to turn the net force upstream (Figs. 8-9).", "first sustained "
                          "negative force on the column after its first peak [s]", None, "s",
                          "see backflow_claim", "n/a", "no force series was given"))
     else:
@@ -463,5 +512,5 @@ def column_3d_claims(frames: Sequence[Frame], config: Mapping[str, Any], *,
 
 __all__ = ["BACKFLOW_HOLD_S", "BOTH_SIDES_RATIO", "CENTRE_BAND_CELLS", "ColumnRun",
            "FRONT_AGREEMENT_FRACTION", "FRONT_RESOLUTION_CELLS", "Geometry3D", "SPLASH_RATIO",
-           "backflow_claim", "both_sides_claim", "column_3d_claims", "column_run",
+           "backflow_claim", "backflow_reaches_claim", "both_sides_claim", "column_3d_claims", "column_run",
            "like_2d_claim", "splash_claim", "streams_meet_claim"]
