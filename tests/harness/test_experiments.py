@@ -145,8 +145,10 @@ def test_shipped_contents():
     # the halving sequence a/25 ... a/200 for the observed order at the finest spacings
     assert {0.004, 0.002, 0.001, 0.0005} <= {r.cfg.dx for r in res.runs}
     three_res = load_experiment("3d-resolution")
+    # the column to 1.5 s: the paper's backflow onto the column comes after 1 s
     assert {(r.cfg.case, r.cfg.dx, r.cfg.t_end) for r in three_res.runs} == {
-        (case, dx, 1.0) for case in ("yeh-petroff-3d", "column-3d") for dx in (0.04, 0.02, 0.01)}
+        (case, dx, t_end) for case, t_end in (("yeh-petroff-3d", 1.0), ("column-3d", 1.5))
+        for dx in (0.04, 0.02, 0.01)}
     paper = load_experiment("paper")
     # the subsets share their runs' keys with the experiments they are part of
     keys = lambda exp: {r.key for r in exp.runs}  # noqa: E731

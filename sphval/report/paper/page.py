@@ -76,6 +76,8 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
 def _hours(s: Any) -> str:
     if not isinstance(s, (int, float)):
         return "–"
+    if s < 60:
+        return f"{s:.0f} s"
     return f"{s / 3600:.2f} h" if s >= 3600 else f"{s / 60:.1f} min"
 
 
@@ -98,7 +100,8 @@ def _claims_lines(claims: Sequence[C.Claim]) -> list[str]:
         return []
     lines = ["The paper's claims, measured:", ""]
     for c in claims:
-        value = _fmt(c.value) + (f" {c.unit}" if c.unit and c.value is not None else "")
+        unit = "" if c.unit in ("", "-") else c.unit
+        value = _fmt(c.value) + (f" {unit}" if unit and c.value is not None else "")
         paper = (f"the paper's value: {_fmt(c.paper_value)}" if c.paper_value is not None
                  else (c.paper_note or ""))
         statement = c.statement if c.statement.rstrip().endswith((".", ")")) else c.statement + "."
@@ -114,7 +117,8 @@ def _claims_lines(claims: Sequence[C.Claim]) -> list[str]:
             f"{c.short} ({c.run_label})" for c in match) + ".")
     if differ:
         lines.append("**Does not match the paper:** " + "; ".join(
-            f"{c.short} ({c.run_label}: {_fmt(c.value)}{' ' + c.unit if c.unit else ''})"
+            f"{c.short} ({c.run_label}: {_fmt(c.value)}"
+            f"{' ' + c.unit if c.unit not in ('', '-') else ''})"
             for c in differ) + ".")
     if undecided:
         lines.append("**Undecided:** " + "; ".join(
