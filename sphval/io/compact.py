@@ -18,9 +18,14 @@ raster on the run's own Δx, a few kB a frame). The layout of ``<dir>/`` ::
 
 The archive is written with fixed zip timestamps, so the same run always gives the same
 bytes: a gallery rebuilt from the cache or from its own compact runs is the same page.
-:func:`read_compact` refuses a folder whose files differ from what ``compact.json``
-vouches for, and checks the configuration against its schema, like every other reader of
-runs (:mod:`sphval.io.verify`).
+:func:`read_compact` treats a compact folder as untrusted input (a committed gallery is
+edited by hand and by merges): it refuses a folder whose entries are not exactly the plain
+files ``compact.json`` vouches for, or whose bytes differ from its sha256, and, since a
+consistent edit passes that check, verifies the content as well: the configuration against
+its schema, meta, metrics and time series as every other reader of runs does
+(:mod:`sphval.io.verify`), and every array of ``frames.npz`` against the run (its
+dimension, tank, dx and frame times). Each refusal is one :class:`RunDirError` naming the
+file.
 """
 
 from __future__ import annotations
@@ -28,19 +33,27 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import math
 import zipfile
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from ..solver.config import SimConfig
 from . import rundir
 from .atomic import replace_dir
 from .frames import Frame, raster_shape, rasterize
 from .rundir import RunDirError
-from .verify import VerifiedRun, verify_config
+from .verify import (
+    VerifiedRun,
+    _read_timeseries,
+    verify_config,
+    verify_meta,
+    verify_metrics,
+)
 
 __all__ = ["COMPACT_FORMAT", "CompactRun", "compact_files", "frame_extent", "read_compact",
            "write_compact"]
@@ -156,6 +169,7 @@ class CompactRun:
     timeseries: pd.DataFrame
     manifest: dict
     _frames: list[Frame] | None = None
+    files: dict[str, bytes] = field(default_factory=dict)  # the verified bytes, by name
 
     @property
     def dim(self) -> int:
@@ -180,58 +194,212 @@ class CompactRun:
         return best if abs(best.t - t) <= 1e-3 else None
 
 
-def _read_frames(path: Path, dim: int) -> list[Frame]:
-    with np.load(path, allow_pickle=False) as z:
-        shape = tuple(int(v) for v in z["shape"])
-        cell = float(z["cell"])
-        n_cells = int(np.prod(shape))
-        speed_q = z["speed_q"] if "speed_q" in z.files else None
-        scale = z["speed_scale"] if "speed_scale" in z.files else None
-        frames = []
-        for i, t in enumerate(z["t"]):
-            wet = np.unpackbits(z["wet_bits"][i], count=n_cells).astype(bool).reshape(shape)
-            speed = None
-            if speed_q is not None and scale is not None:
-                speed = (speed_q[i].astype(np.float32) * np.float32(scale[i]))
-            frames.append(Frame(t=float(t), cell=cell, origin=(0.0,) * dim, wet=wet,
-                                speed=speed, outside=int(z["outside"][i])))
-    if len(shape) != dim:
-        raise RunDirError(f"{path}: a {len(shape)}D raster in a {dim}D run")
+# ----------------------------------------------------------------------------- reading
+#: the files a compact run may hold besides compact.json; the first three it must hold
+COMPACT_FILES = (rundir.CONFIG, rundir.META, rundir.TIMESERIES, rundir.METRICS, FRAMES)
+REQUIRED = COMPACT_FILES[:3]
+#: the arrays of frames.npz (2D runs also keep the quantised speed)
+FRAME_ARRAYS = ("cell", "outside", "shape", "t", "wet_bits")
+SPEED_ARRAYS = ("speed_q", "speed_scale")
+
+
+def _finite_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_manifest(manifest: Any, mpath: Path, key: str | None) -> dict[str, tuple[int, str]]:
+    """compact.json's fields, each of its type; the vouched files as name -> (size, sha256)."""
+    if not isinstance(manifest, dict) or manifest.get("format") != COMPACT_FORMAT:
+        raise RunDirError(f"{mpath}: not a compact run of format {COMPACT_FORMAT}")
+    mkey = manifest.get("key")
+    if not isinstance(mkey, str) or (key is not None and mkey != key):
+        raise RunDirError(f"{mpath}: key {mkey!r}, expected {key!r}")
+    if not isinstance(manifest.get("label", ""), str):
+        raise RunDirError(f"{mpath}: 'label' is not text")
+    times = manifest.get("frame_times")
+    if not isinstance(times, list) or not all(_finite_number(t) for t in times):
+        raise RunDirError(f"{mpath}: 'frame_times' is not a list of finite times")
+    shape = manifest.get("raster_shape")
+    if shape is not None and not (isinstance(shape, list) and all(
+            isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in shape)):
+        raise RunDirError(f"{mpath}: 'raster_shape' is not a list of cell counts")
+    if not _finite_number(manifest.get("cell_m")):
+        raise RunDirError(f"{mpath}: 'cell_m' is not a number")
+    files = manifest.get("files")
+    if not isinstance(files, dict):
+        raise RunDirError(f"{mpath}: 'files' is not an object")
+    vouched = {}
+    for name, want in files.items():
+        if name not in COMPACT_FILES:
+            raise RunDirError(f"{mpath.parent / name}: not a file of a compact run "
+                              f"({', '.join(COMPACT_FILES)})")
+        size = want.get("size") if isinstance(want, dict) else None
+        sha = want.get("sha256") if isinstance(want, dict) else None
+        if not isinstance(size, int) or isinstance(size, bool) or not isinstance(sha, str):
+            raise RunDirError(f"{mpath}: the entry of {name} is not a size and a sha256")
+        vouched[name] = (size, sha)
+    lost = [n for n in REQUIRED if n not in vouched]
+    if lost:
+        raise RunDirError(f"{mpath.parent}: a compact run holds {lost[0]}; {MANIFEST} vouches "
+                          "for none")
+    return vouched
+
+
+def _json_object(data: bytes, where: Path) -> dict:
+    try:
+        value = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise RunDirError(f"{where}: invalid JSON ({rundir.first_line(exc)})") from None
+    if not isinstance(value, dict):
+        raise RunDirError(f"{where}: expected a JSON object")
+    return value
+
+
+_KINDS = {"iu": "integers", "f": "floats", "uint8": "uint8"}
+
+
+def _array(arrays: dict, name: str, kind: str, shape: tuple, where: Path) -> np.ndarray:
+    """``arrays[name]``, refused unless it holds ``kind`` (dtype kinds ``"iu"`` or ``"f"``,
+    or exactly ``"uint8"``) in the shape ``shape`` (None: any length on that axis)."""
+    a = arrays[name]
+    typed = a.dtype == np.uint8 if kind == "uint8" else a.dtype.kind in kind
+    if not typed or a.ndim != len(shape) or any(
+            want is not None and got != want for got, want in zip(a.shape, shape, strict=True)):
+        want = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+        raise RunDirError(f"{where}: {name} is {a.dtype} of shape {a.shape}, expected "
+                          f"{_KINDS[kind]} of shape {want}")
+    return a
+
+
+def _read_frames(data: bytes | None, where: Path, manifest: dict, config: SimConfig
+                 ) -> list[Frame]:
+    """frames.npz's frames, after checking every array against the run: the raster is the
+    run's tank on the run's dx in the run's dimension, the times are finite, in order and
+    those compact.json lists, and each frame's arrays have the raster's size."""
+    times = manifest["frame_times"]
+    if data is None:
+        if times:
+            raise RunDirError(f"{where}: missing, yet {MANIFEST} lists {len(times)} frames")
+        return []
+    try:
+        z = np.load(io.BytesIO(data), allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise ValueError("a single array, not an archive of frames")
+        with z:
+            arrays = {n: z[n] for n in z.files}
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise RunDirError(f"{where}: not a frames archive ({rundir.first_line(exc)})") from None
+    dim, dx = config.dim, config.dx
+    want = sorted(FRAME_ARRAYS + (SPEED_ARRAYS if dim == 2 else ()))
+    if sorted(arrays) != want:
+        raise RunDirError(f"{where}: holds the arrays {sorted(arrays)}, a {dim}D run's frames "
+                          f"are {want}")
+    shape_a = _array(arrays, "shape", "iu", (None,), where)
+    if shape_a.size != dim:
+        raise RunDirError(f"{where}: a {shape_a.size}D raster in a {dim}D run")
+    shape = tuple(int(n) for n in shape_a)
+    expected = raster_shape(frame_extent(asdict(config)), dx)
+    if shape != expected or list(shape) != manifest["raster_shape"]:
+        raise RunDirError(f"{where}: a raster of {shape} cells; the run's tank at dx = {dx:g} "
+                          f"m is {expected} (compact.json: {manifest['raster_shape']})")
+    cell = float(_array(arrays, "cell", "f", (), where))
+    if cell != dx or manifest["cell_m"] != dx:
+        raise RunDirError(f"{where}: cell {cell:g} m, the run's dx is {dx:g} m")
+    t = _array(arrays, "t", "f", (None,), where)
+    if not np.isfinite(t).all() or (t < 0).any() or (np.diff(t) < 0).any():
+        raise RunDirError(f"{where}: a frame time is not finite, negative or out of order "
+                          f"({t.tolist()})")
+    if t.tolist() != [float(v) for v in times]:
+        raise RunDirError(f"{where}: frame times {t.tolist()}, {MANIFEST}'s frame_times "
+                          f"{times}")
+    n, n_cells = t.size, int(np.prod(shape))
+    bits = _array(arrays, "wet_bits", "uint8", (n, (n_cells + 7) // 8), where)
+    outside = _array(arrays, "outside", "iu", (n,), where)
+    if (outside < 0).any():
+        raise RunDirError(f"{where}: outside counts a negative number of particles")
+    speed_q = scale = None
+    if dim == 2:
+        speed_q = _array(arrays, "speed_q", "uint8", (n, *shape), where)
+        scale = _array(arrays, "speed_scale", "f", (n,), where)
+        if not np.isfinite(scale).all() or (scale <= 0).any():
+            raise RunDirError(f"{where}: speed_scale is not finite and positive")
+    frames = []
+    for i in range(n):
+        wet = np.unpackbits(bits[i], count=n_cells).astype(bool).reshape(shape)
+        speed = None
+        if speed_q is not None and scale is not None:
+            speed = speed_q[i].astype(np.float32) * np.float32(scale[i])
+        frames.append(Frame(t=float(t[i]), cell=cell, origin=(0.0,) * dim, wet=wet,
+                            speed=speed, outside=int(outside[i])))
     return frames
 
 
 def read_compact(path, key: str | None = None) -> CompactRun:
-    """Read and verify a compact run folder; ``key``: the key it must have."""
+    """Read and verify a compact run folder; ``key``: the key it must have.
+
+    Refused with a :class:`RunDirError` naming the file: a folder that is a symlink or holds
+    anything but the plain files ``compact.json`` vouches for (no symlink, no subfolder, no
+    stray or missing file, no name outside :data:`COMPACT_FILES`); a ``compact.json`` that
+    is not an object of this format and key with fields of their types; a file whose size or
+    sha256 differs; and, with the hashes consistent, content that is not a completed run's:
+    ``config.json`` against the schema, ``meta.json``, ``metrics.json`` and
+    ``timeseries.csv`` as :func:`sphval.io.verify.verify_run` checks them (with the front
+    the page draws), and every array of ``frames.npz`` (:func:`_read_frames`).
+    """
     path = Path(path)
-    mpath = path / MANIFEST
-    if not mpath.is_file():
-        raise RunDirError(f"{path}: not a compact run (no {MANIFEST})")
     try:
-        manifest = json.loads(mpath.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise RunDirError(f"{mpath}: unreadable ({exc})") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != COMPACT_FORMAT:
-        raise RunDirError(f"{mpath}: not a compact run of format {COMPACT_FORMAT}")
-    if key is not None and manifest.get("key") != key:
-        raise RunDirError(f"{mpath}: key {manifest.get('key')!r}, expected {key!r}")
-    vouched = manifest.get("files") or {}
-    present = {p.name for p in path.iterdir() if p.is_file() and p.name != MANIFEST}
+        return _read_compact(path, key)
+    except OSError as exc:  # unreadable (permissions, a file vanishing mid-read)
+        raise RunDirError(f"{exc.filename or path}: unreadable "
+                          f"({exc.strerror or rundir.first_line(exc)})") from None
+
+
+def _read_compact(path: Path, key: str | None) -> CompactRun:
+    if path.is_symlink():
+        raise RunDirError(f"{path}: a symlink, not a compact run folder")
+    mpath = path / MANIFEST
+    if not path.is_dir() or mpath.is_symlink() or not mpath.is_file():
+        raise RunDirError(f"{path}: not a compact run (no {MANIFEST})")
+    mbytes = mpath.read_bytes()
+    try:
+        manifest = json.loads(mbytes.decode("utf-8"))
+    except ValueError as exc:  # not UTF-8, not JSON
+        raise RunDirError(f"{mpath}: unreadable ({rundir.first_line(exc)})") from None
+    vouched = _check_manifest(manifest, mpath, key)
+    entries = sorted(path.iterdir())
+    for p in entries:
+        if p.is_symlink() or not p.is_file():
+            kind = "a symlink" if p.is_symlink() else "a folder"
+            raise RunDirError(f"{p}: {kind}; a compact run holds plain files only")
+    present = {p.name for p in entries} - {MANIFEST}
     if present != set(vouched):
         extra, lost = sorted(present - set(vouched)), sorted(set(vouched) - present)
         raise RunDirError(f"{path}: files differ from {MANIFEST} (extra {extra}, missing {lost})")
-    for name, want in vouched.items():
-        data = (path / name).read_bytes()
-        if len(data) != want.get("size") or hashlib.sha256(data).hexdigest() != want.get("sha256"):
+    data = {}
+    for name, (size, sha) in vouched.items():
+        data[name] = (path / name).read_bytes()
+        if len(data[name]) != size or hashlib.sha256(data[name]).hexdigest() != sha:
             raise RunDirError(f"{path / name}: differs from what {MANIFEST} vouches for")
-    raw = json.loads((path / rundir.CONFIG).read_text(encoding="utf-8"))
-    verify_config(raw, path / rundir.CONFIG)
-    meta = json.loads((path / rundir.META).read_text(encoding="utf-8"))
+    raw = _json_object(data[rundir.CONFIG], path / rundir.CONFIG)
+    config = verify_config(raw, path / rundir.CONFIG)
+    meta = verify_meta(_json_object(data[rundir.META], path / rundir.META), path / rundir.META,
+                       config.case)
+    if meta["status"] != rundir.COMPLETED:
+        raise RunDirError(f"{path / rundir.META}: a {meta['status']} run; a compact run is a "
+                          "completed one")
+    if not isinstance(meta.get("execution", {}), dict):  # the page reads its threads
+        raise RunDirError(f"{path / rundir.META}: execution is not an object")
     metrics = None
-    if (path / rundir.METRICS).is_file():
-        metrics = json.loads((path / rundir.METRICS).read_text(encoding="utf-8"))
-    ts = pd.read_csv(path / rundir.TIMESERIES)
-    return CompactRun(path=path, key=str(manifest["key"]), label=str(manifest.get("label", "")),
-                      config=raw, meta=meta, metrics=metrics, timeseries=ts, manifest=manifest)
+    if rundir.METRICS in data:
+        metrics = verify_metrics(_json_object(data[rundir.METRICS], path / rundir.METRICS),
+                                 path / rundir.METRICS, config, meta["status"])
+    ts = _read_timeseries(path)
+    if rundir.FRONT_COLUMN not in ts.columns:
+        raise RunDirError(f"{path / rundir.TIMESERIES}: no {rundir.FRONT_COLUMN!r} column")
+    frames = _read_frames(data.get(FRAMES), path / FRAMES, manifest, config)
+    return CompactRun(path=path, key=manifest["key"], label=str(manifest.get("label", "")),
+                      config=raw, meta=meta, metrics=metrics, timeseries=ts, manifest=manifest,
+                      _frames=frames, files={MANIFEST: mbytes, **data})
 
 
 def describe(run: CompactRun) -> dict[str, Any]:

@@ -4,7 +4,11 @@ A run is taken from the result cache when it completed there (and compacted:
 :mod:`sphval.io.compact`), else from the gallery's own ``runs/KEY/`` folder written by an
 earlier build (a committed gallery rebuilds from it without any cache), else it is missing.
 A run that failed in the cache, or whose files no longer match its marker, is missing too,
-with its reason: a failed run is not a result.
+with its reason: a failed run is not a result. A run in both the cache and the gallery is
+taken from the cache: the key pins the configuration, code version and solver schema, and
+the cache holds the full run the compact form is made from (a rerun there supersedes the
+copy). A gallery's ``runs/KEY/`` that is there at all is read, and refused when it is not a
+valid compact run (:func:`sphval.io.compact.read_compact`), never skipped as "not run".
 
 The report stage sits below the harness, so the declared runs come in as plain
 :class:`DeclaredRun` records (the harness makes them from the experiment:
@@ -17,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...io import rundir
-from ...io.compact import MANIFEST, CompactRun, compact_files, read_compact
+from ...io.compact import CompactRun, compact_files, read_compact
 from ...io.rundir import CorruptRunError
 from ...io.verify import verify_run
 
@@ -87,6 +91,13 @@ def _why(status: str, reason: str | None) -> str:
     return "not run"
 
 
+def _in_gallery(gallery_runs: Path, key: str) -> bool:
+    """Whether the gallery has an entry ``runs/KEY`` (a folder, a file or a link: read and
+    verified by :func:`gather`, which refuses it unless it is a compact run)."""
+    p = gallery_runs / key
+    return p.is_symlink() or p.exists()
+
+
 def find_missing(declared: list[DeclaredRun], results: Path | None,
                  gallery_runs: Path) -> list[Missing]:
     """The declared runs :func:`gather` would not find. Reads only the cache's markers
@@ -94,7 +105,7 @@ def find_missing(declared: list[DeclaredRun], results: Path | None,
     out = []
     for spec in declared:
         status, reason = _cache_status(results, spec.key)
-        if status == rundir.COMPLETED or (gallery_runs / spec.key / MANIFEST).is_file():
+        if status == rundir.COMPLETED or _in_gallery(gallery_runs, spec.key):
             continue
         out.append(Missing(spec, _why(status, reason)))
     return out
@@ -115,17 +126,15 @@ def gather(declared: list[DeclaredRun], results: Path | None, gallery_runs: Path
             run = verify_run(results / "runs" / spec.key, spec.key)
             files = compact_files(run, spec.key, spec.label)
         else:
-            old = gallery_runs / spec.key
-            if (old / MANIFEST).is_file():
-                read_compact(old, spec.key)  # verified before it is copied
-                files = {p.name: p.read_bytes() for p in sorted(old.iterdir()) if p.is_file()}
+            if _in_gallery(gallery_runs, spec.key):  # the bytes verified are the bytes copied
+                files = read_compact(gallery_runs / spec.key, spec.key).files
                 source = "gallery"
         if files is None:
             missing.append(Missing(spec, _why(status, reason)))
             continue
         dest = into / spec.key
         dest.mkdir(parents=True)
-        for name, data in files.items():
+        for name, data in sorted(files.items()):
             (dest / name).write_bytes(data)
         found.append(PaperRun(spec, read_compact(dest, spec.key), source))
     return found, missing
