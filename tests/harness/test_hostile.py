@@ -14,9 +14,7 @@ then passes or fails on its own, which is how the before/after counts were taken
 
 from __future__ import annotations
 
-import contextlib
 import errno
-import io
 import json
 import os
 import shutil
@@ -26,13 +24,12 @@ import subprocess
 import sys
 import threading
 import time
-import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
-from sphval.cli import main
+from cli_harness import Result, assert_refused, cli, tree
 
 REPO = Path(__file__).resolve().parents[2]
 SPHVAL_ROOT = Path(__import__("sphval").__file__).resolve().parents[1]
@@ -52,74 +49,6 @@ def tiny_toml(name="tiny", extra="", base="case = \"dry-bed-1\"\ndx = 0.02\nt_en
 
 
 # ----------------------------------------------------------------------------- harness
-@dataclass
-class Result:
-    rc: object
-    out: str
-    err: str
-
-    @property
-    def err_lines(self) -> list[str]:
-        return [ln for ln in self.err.splitlines() if ln.strip()]
-
-
-class Hung(BaseException):
-    """A command ran past :data:`CALL_LIMIT_S` (not an Exception: nothing may catch it)."""
-
-
-CALL_LIMIT_S = 90  # no case needs more than a few seconds; a hang fails the case
-
-
-def _alarm(signum, frame):
-    raise Hung(f"still running after {CALL_LIMIT_S} s")
-
-
-def cli(*argv) -> Result:
-    """``sphval ARGV`` in this process; an exception escaping main is a traceback."""
-    out, err = io.StringIO(), io.StringIO()
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.alarm(CALL_LIMIT_S)
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main([str(a) for a in argv])
-        except SystemExit as exc:
-            rc = exc.code
-        except BaseException:  # noqa: BLE001 - recorded as the traceback it would print
-            rc = "raised"
-            err.write(traceback.format_exc())
-        finally:
-            signal.alarm(0)
-            signal.signal(signal.SIGALRM, previous)
-    return Result(rc, out.getvalue(), err.getvalue())
-
-
-def tree(root: Path) -> dict:
-    """Every path under ``root`` with its size and content hash (files)."""
-    import hashlib
-
-    out = {}
-    if not root.exists():
-        return out
-    for p in sorted(root.rglob("*")):
-        rel = p.relative_to(root).as_posix()
-        if p.is_symlink():
-            out[rel] = ("link", os.readlink(p))
-        elif p.is_file():
-            out[rel] = ("file", hashlib.sha256(p.read_bytes()).hexdigest())
-        else:
-            out[rel] = ("dir",)
-    return out
-
-
-def assert_refused(r: Result, *names: str) -> None:
-    """Exit 2, one line on stderr naming every one of ``names``, no traceback."""
-    assert "Traceback" not in r.err, r.err
-    assert r.rc == 2, (r.rc, r.err, r.out[-500:])
-    assert len(r.err_lines) == 1, r.err
-    for n in names:
-        assert n in r.err_lines[0], (n, r.err)
-
-
 def assert_no_traceback(r: Result) -> None:
     assert "Traceback" not in r.err and r.rc != "raised", r.err
 

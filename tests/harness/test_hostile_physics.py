@@ -19,53 +19,24 @@ dx = 0.02-0.024 m, a few hundredths of a second) except where a real process is 
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import json
 import os
 import shutil
 import subprocess
 import sys
-import traceback
 from pathlib import Path
 
 import pytest
 
 import sphval
-from sphval.cli import main
+from cli_harness import assert_refused, cli
 
 SPHVAL_ROOT = Path(sphval.__file__).resolve().parents[1]
 NUMPY = ["--backend", "numpy"]
 
 
 # ----------------------------------------------------------------------------- harness
-@dataclasses.dataclass
-class Result:
-    rc: object
-    out: str
-    err: str
-
-    @property
-    def err_lines(self) -> list[str]:
-        return [ln for ln in self.err.splitlines() if ln.strip()]
-
-
-def cli(*argv) -> Result:
-    """``sphval ARGV`` in this process; an exception escaping main is recorded as the
-    traceback it would print."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main([str(a) for a in argv])
-        except SystemExit as exc:
-            rc = exc.code
-        except BaseException:  # noqa: BLE001 - recorded as the traceback it would print
-            rc = "raised"
-            err.write(traceback.format_exc())
-    return Result(rc, out.getvalue(), err.getvalue())
-
-
 def sphval_process(*argv, cwd=None, timeout=300) -> subprocess.CompletedProcess:
     """``python -m sphval ARGV`` in its own process: what a user's terminal shows (pytest
     would otherwise collect the warnings before they reach stderr)."""
@@ -76,15 +47,6 @@ def sphval_process(*argv, cwd=None, timeout=300) -> subprocess.CompletedProcess:
 
 def listing(root: Path) -> list[str]:
     return sorted(p.relative_to(root).as_posix() for p in root.rglob("*"))
-
-
-def assert_refused(r: Result, *names: str) -> None:
-    """Exit 2, one line on stderr naming every one of ``names``, no traceback."""
-    assert "Traceback" not in r.err and r.rc != "raised", r.err
-    assert r.rc == 2, (r.rc, r.err, r.out[-500:])
-    assert len(r.err_lines) == 1 and r.err_lines[0].startswith("sphval: error: "), r.err
-    for n in names:
-        assert n in r.err_lines[0], (n, r.err)
 
 
 CASES: list[tuple[str, object]] = []

@@ -23,19 +23,18 @@ replaced by a function that fails the case if it is ever called. The classes:
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
-import io
-import signal
-import traceback
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
-from sphval.cli import main
+from cli_harness import Result, assert_refused, tree
+from cli_harness import cli as _cli
 
 CALL_LIMIT_S = 60  # a declaration check takes well under a second; a hang fails the case
+
+
+def cli(*argv):
+    return _cli(*argv, limit_s=CALL_LIMIT_S)
 
 FRONT = """
 [[targets]]
@@ -77,60 +76,6 @@ def card(rows='["default", "cs=0"]', targets=FRONT + REST, head="", settings="")
 
 
 # ----------------------------------------------------------------------------- harness
-@dataclass
-class Result:
-    rc: object
-    out: str
-    err: str
-
-    @property
-    def err_lines(self) -> list[str]:
-        return [ln for ln in self.err.splitlines() if ln.strip()]
-
-
-class Hung(BaseException):
-    """A command ran past :data:`CALL_LIMIT_S`."""
-
-
-def _alarm(signum, frame):
-    raise Hung(f"still running after {CALL_LIMIT_S} s")
-
-
-def cli(*argv) -> Result:
-    """``sphval ARGV`` in this process; an exception escaping main is a traceback."""
-    out, err = io.StringIO(), io.StringIO()
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.alarm(CALL_LIMIT_S)
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main([str(a) for a in argv])
-        except SystemExit as exc:
-            rc = exc.code
-        except BaseException:  # noqa: BLE001 - recorded as the traceback it would print
-            rc = "raised"
-            err.write(traceback.format_exc())
-        finally:
-            signal.alarm(0)
-            signal.signal(signal.SIGALRM, previous)
-    return Result(rc, out.getvalue(), err.getvalue())
-
-
-def tree(root: Path) -> dict:
-    return {p.relative_to(root).as_posix(): (hashlib.sha256(p.read_bytes()).hexdigest()
-                                             if p.is_file() else "dir")
-            for p in sorted(root.rglob("*"))}
-
-
-def assert_refused(r: Result, *names: str) -> None:
-    """Exit 2, one line on stderr naming every one of ``names``, no traceback."""
-    assert "Traceback" not in r.err, r.err
-    assert r.rc == 2, (r.rc, r.err, r.out[-500:])
-    assert len(r.err_lines) == 1, r.err
-    assert r.err_lines[0].startswith("sphval: error: "), r.err
-    for n in names:
-        assert n in r.err_lines[0], (n, r.err)
-
-
 class Env:
     def __init__(self, tmp: Path):
         self.tmp = tmp

@@ -16,22 +16,19 @@ manifests, s5 API parity, s6 examples.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import importlib.util
 import io
 import json
 import runpy
 import sys
 import tempfile
-import traceback
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sphval import api
-from sphval.cli import main
+from cli_harness import Result, cli, one_line, tree
 from sphval.io import rundir
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -51,52 +48,6 @@ pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
 
 
 # ----------------------------------------------------------------------------- harness
-@dataclass
-class Result:
-    rc: object
-    out: str
-    err: str
-
-    @property
-    def err_lines(self) -> list[str]:
-        return [ln for ln in self.err.splitlines() if ln.strip()]
-
-
-def cli(*argv) -> Result:
-    """``sphval ARGV`` in this process; an exception escaping main is recorded as the
-    traceback it would print."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main([str(a) for a in argv])
-        except SystemExit as exc:
-            rc = exc.code
-        except BaseException:  # noqa: BLE001
-            rc = "raised"
-            err.write(traceback.format_exc())
-    return Result(rc, out.getvalue(), err.getvalue())
-
-
-def tree(root: Path) -> dict:
-    """Every path under ``root`` with the sha256 of each file."""
-    out = {}
-    for p in sorted(root.rglob("*")) if root.exists() else []:
-        rel = p.relative_to(root).as_posix()
-        out[rel] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
-    return out
-
-
-def one_line(r: Result, rc: int, *names: str) -> str:
-    """Exit status ``rc``, one line on stderr naming every one of ``names``, no traceback;
-    the line."""
-    assert "Traceback" not in r.err, r.err
-    assert r.rc == rc, (r.rc, r.err, r.out[-300:])
-    assert len(r.err_lines) == 1, r.err
-    for n in names:
-        assert n in r.err_lines[0], (n, r.err)
-    return r.err_lines[0]
-
-
 def api_error(call, cls=api.SphvalError) -> str:
     """The message of the :class:`SphvalError` (or ``cls``) that ``call()`` raises."""
     with pytest.raises(cls) as info:

@@ -20,7 +20,6 @@ with the harness's experiment loader pointed at a two-run copy of the paper expe
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import hashlib
 import io
@@ -28,7 +27,6 @@ import json
 import os
 import re
 import shutil
-import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +34,7 @@ import numpy as np
 import pytest
 
 import sphval.harness.reports as reports
-from sphval.cli import main
+from cli_harness import Result, assert_refused, cli, tree
 from sphval.io import rundir
 
 TOML = """
@@ -56,57 +54,6 @@ product = { case = ["dry-bed-1"] }
 
 
 # ----------------------------------------------------------------------------- harness
-@dataclass
-class Result:
-    rc: object
-    out: str
-    err: str
-
-    @property
-    def err_lines(self) -> list[str]:
-        return [ln for ln in self.err.splitlines() if ln.strip()]
-
-
-def cli(*argv) -> Result:
-    """``sphval ARGV`` in this process; an exception escaping main is a traceback."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main([str(a) for a in argv])
-        except SystemExit as exc:
-            rc = exc.code
-        except BaseException:  # noqa: BLE001 - recorded as the traceback it would print
-            rc = "raised"
-            err.write(traceback.format_exc())
-    return Result(rc, out.getvalue(), err.getvalue())
-
-
-def tree(root: Path) -> dict:
-    """Every path under ``root`` with its kind and content hash (files) or target (links)."""
-    out: dict = {}
-    if not root.exists():
-        return out
-    for p in sorted(root.rglob("*")):
-        rel = p.relative_to(root).as_posix()
-        if p.is_symlink():
-            out[rel] = ("link", os.readlink(p))
-        elif p.is_file():
-            out[rel] = ("file", hashlib.sha256(p.read_bytes()).hexdigest())
-        else:
-            out[rel] = ("dir",)
-    return out
-
-
-def assert_refused(r: Result, *names: str) -> None:
-    """Exit 2, one ``sphval: error:`` line on stderr naming every one of ``names``."""
-    assert "Traceback" not in r.err and r.rc != "raised", r.err
-    assert r.rc == 2, (r.rc, r.err, r.out[-500:])
-    assert len(r.err_lines) == 1, r.err
-    assert r.err_lines[0].startswith("sphval: error: "), r.err
-    for n in names:
-        assert str(n) in r.err_lines[0], (n, r.err)
-
-
 @dataclass
 class Shared:
     toml: Path
