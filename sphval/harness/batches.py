@@ -27,68 +27,25 @@ same input gives the same plan. Within a batch the runs start in the order they 
 (:attr:`Batch.order`); a sweep that starts the next run whenever a lane frees then fills the
 lanes as planned, when the estimates hold.
 
-``--session-hours`` and ``--batch`` are bounded here (:data:`SESSION_HOURS`,
-:data:`BATCH`), checked by the same parsing and range check as the bounds table
-:mod:`sphval.solver.bounds`; they are not rows of that table (nor of docs/bounds.md) because
-the solver package is not edited for a harness option.
+``--session-hours`` and ``--batch`` are rows of the bounds table
+(:mod:`sphval.solver.bounds`, docs/bounds.md), like every number a user types.
 """
 
 from __future__ import annotations
 
-import argparse
 import bisect
 import heapq
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
 
-from ..solver.bounds import Bound, _parse
-from ..solver.config import ConfigError, _check_range
+from ..solver.bounds import bound
+from ..solver.config import ConfigError
 
 SESSION_MARGIN = 0.15  # of each session, left for the setup, the report and committing
 DEFAULT_SESSION_HOURS = 3.0  # a working session here (issue 29, "Practicalities")
-MAX_SESSIONS = 1000  # a plan longer than this is refused (sessions too short for the runs)
 
-SESSION_HOURS = Bound(
-    "session_hours", float, 0.25, 168.0,
-    "the length of a working session [h]: a session keeps 15 % for its setup, the report and "
-    "committing, and a run that spans sessions loses up to a checkpoint interval (default "
-    "5 min) at each end, so below 15 min it would barely advance; 168 h (a week) is longer "
-    "than any batch-job limit", flags=("sweep --session-hours",))
-BATCH = Bound(
-    "batch", int, 1, MAX_SESSIONS,
-    "which batch of the session plan to run (1 = the next session's work); a plan has at "
-    f"most {MAX_SESSIONS} batches", flags=("sweep --batch",))
-_ROWS = {b.name: b for b in (SESSION_HOURS, BATCH)}
-
-
-def check_option(name: str, value: Any, shown: str | None = None) -> int | float:
-    """``value`` checked against the row ``name`` (``session_hours``, ``batch``), as
-    :func:`sphval.solver.bounds.check` checks its rows: a finite number of the row's type
-    in its range, else ConfigError in one line."""
-    b = _ROWS[name]
-    shown = shown or name
-    number = _parse(b, value, shown)
-    if not math.isfinite(number):
-        raise ConfigError(f"{shown}={value!r} is not a finite number; allowed {b.allowed()}")
-    _check_range(shown, number, {"lo": b.lo, "hi": b.hi, "lo_open": b.lo_open,
-                                 "hi_open": b.hi_open})
-    return number
-
-
-def option_argtype(name: str) -> Callable[[str], int | float]:
-    """The argparse ``type`` of ``--session-hours`` / ``--batch`` (as
-    :func:`sphval.solver.bounds.argtype`): ``expected a number in [LO, HI], got 'TEXT'``."""
-    b = _ROWS[name]
-
-    def parse(text: str) -> int | float:
-        try:
-            return check_option(name, text)
-        except ConfigError:
-            raise argparse.ArgumentTypeError(f"expected {b.allowed()}, got {text!r}") from None
-    parse.__name__ = name
-    return parse
+MAX_SESSIONS = bound("batch").hi  # a plan longer than this is refused (sessions too short)
 
 
 class PlanError(ConfigError):

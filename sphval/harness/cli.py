@@ -18,15 +18,13 @@ from pathlib import Path
 from ..io.atomic import OutputError, check_slug, prepare_dir
 from ..io.resume import checkpoint_interval
 from ..io.rundir import RunDirError
-from ..solver.bounds import argtype, check_optional
+from ..solver.bounds import argtype, check, check_optional
 from ..solver.config import ConfigError
 from ..solver.execution import check_execution
 from .batches import (
     DEFAULT_SESSION_HOURS,
     BatchPlan,
-    check_option,
     format_batches,
-    option_argtype,
     pending_work,
     plan_batches,
 )
@@ -160,8 +158,8 @@ def sweep_experiment(name_or_path, results=DEFAULT_RESULTS, jobs: int | None = N
     jobs = check_optional("jobs", jobs)
     max_particles = check_optional("max_particles", max_particles)
     session_hours = DEFAULT_SESSION_HOURS if session_hours is None else \
-        check_option("session_hours", session_hours)
-    batch = None if batch is None else int(check_option("batch", batch))
+        check("session_hours", session_hours)
+    batch = None if batch is None else int(check("batch", batch))
     check_execution(backend, threads)
     exp = load_experiment(name_or_path, max_runs)  # ConfigError -> exit 2, nothing written
     _warn_repeated(exp)
@@ -385,10 +383,10 @@ def add_commands(subparsers) -> None:
     s.add_argument("--dry-run", action="store_true",
                    help="list every run with its label, key, state and estimated cost, then "
                         "how the runs to do split into session-sized batches")
-    s.add_argument("--session-hours", type=option_argtype("session_hours"), default=None,
+    s.add_argument("--session-hours", type=argtype("session_hours"), default=None,
                    metavar="H", help="length of a working session for the batch plan "
                                      f"(default: {DEFAULT_SESSION_HOURS:g})")
-    s.add_argument("--batch", type=option_argtype("batch"), default=None, metavar="K",
+    s.add_argument("--batch", type=argtype("batch"), default=None, metavar="K",
                    help="run only batch K of the session plan made from the runs to do now "
                         "(1 = the next session's work); with --dry-run, show it")
     s.add_argument("--force", action="store_true", help="rerun every run, cached or not")

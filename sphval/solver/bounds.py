@@ -91,6 +91,14 @@ OPTIONS = (
           "interleaved repeats of every bench combination (medians are reported); each "
           "repeat runs every combination again, so more than 100 only takes longer",
           flags=("bench --repeat",)),
+    Bound("session_hours", float, 0.25, 168.0,
+          "the length of a working session [h]: a session keeps 15 % for its setup, the report "
+          "and committing, and a run that spans sessions loses up to a checkpoint interval "
+          "(default 5 min) at each end, so below 15 min it would barely advance; 168 h (a "
+          "week) is longer than any batch-job limit", flags=("sweep --session-hours",)),
+    Bound("batch", int, 1, 1000,
+          "which batch of the session plan to run (1 = the next session's work); a plan has at "
+          "most 1000 batches (sphval.harness.batches.MAX_SESSIONS)", flags=("sweep --batch",)),
 )
 
 SCORECARD = (
