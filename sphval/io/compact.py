@@ -400,15 +400,3 @@ def _read_compact(path: Path, key: str | None) -> CompactRun:
     return CompactRun(path=path, key=manifest["key"], label=str(manifest.get("label", "")),
                       config=raw, meta=meta, metrics=metrics, timeseries=ts, manifest=manifest,
                       _frames=frames, files={MANIFEST: mbytes, **data})
-
-
-def describe(run: CompactRun) -> dict[str, Any]:
-    """Cost and provenance of a compact run, for the page."""
-    m = run.meta
-    return {"key": run.key, "n_fluid": m.get("n_fluid"), "n_wall": m.get("n_wall"),
-            "n_steps": m.get("n_steps"), "wall_time_s": m.get("wall_time_s"),
-            "cpu_time_s": m.get("cpu_time_s"), "threads": (m.get("execution") or {}).get("threads"),
-            "sphval_version": m.get("sphval_version"), "git_commit": m.get("git_commit")}
-
-
-_ = raster_shape  # re-exported for readers that size rasters like the frames
