@@ -15,7 +15,12 @@ The domain's bounding box is cut into cubic cells no smaller than the search rad
    with |r_a - r_b| <= radius except a itself, and no wall-wall pair (fixed walls do not
    interact). Within a row the order is fixed (neighbour cells in x-major order, then
    the cell's members in slot order), so the list, and every sum over it, is the same
-   for any number of threads.
+   for any number of threads. The scan skips the neighbour cells whose box lies beyond the
+   radius and, in a wall row, a cell's wall members (they come after its fluid members);
+   the rows stay those of the plain scan (``tests/solver/test_cell_rows.py``). Both loops
+   take rows in chunks from a shared counter (:mod:`.schedule`): the costly fluid rows come
+   first in the internal order, and a static split of rows left one thread with nearly all
+   of them (3D column at 0.01 m, 2 threads: a rebuild 0.91 s -> 0.38 s).
 
 The pair set equals the cKDTree reference's (:mod:`sphval.solver.neighbours`), both ways
 round; ``tests/solver/test_fast_backend.py`` checks it on random and lattice states.
@@ -25,17 +30,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from numba import njit, prange
 
 from .diagnostics import fluid_sums
 from .kernels import kernel_constants
 from .rates import gather_vector
-from .schedule import CHUNKS_PER_THREAD, chunk_bounds
+from .schedule import CHUNKS_PER_THREAD, chunk_bounds, new_counter, next_chunk
 
 # at most this many cells per particle (plus a constant): a particle thrown far out of the
 # tank grows the bounding box, and the cells then grow instead of their number
 MAX_CELLS_PER_PARTICLE = 4
+# a neighbour cell is skipped when its box, widened by this many cells on every side, lies
+# farther than the search radius from the particle: far above the rounding of the binning
+# (a few ulps of a cell), far below a cell
+BOX_MARGIN = 1e-6
+# the neighbour count's chunks per thread (equal runs of rows: the fluid rows, first, are the
+# costly ones, so the runs must be short enough for the threads to share them)
+COUNT_CHUNKS_PER_THREAD = 64
 
 
 @njit(cache=True, error_model="numpy")
@@ -100,28 +113,62 @@ def fluid_order(position, n_fluid, lo, cell, ncell):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, counts, dim_tag):
-    n = X.shape[1]
-    for a in prange(n):
-        counts[a] = _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a,
-                              counts, 0, False, dim_tag)
+def _count_rows(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items, lo, cell,
+                radius2, counts, dim_tag, bounds, counter, n_workers):
+    """counts[a] = the length of row a. Rows are taken in chunks from ``counter``
+    (:mod:`.schedule`), as the passes take them: the fluid rows, first in the internal
+    order, cost far more than the wall rows, so equal static halves would leave one
+    thread with nearly all the work."""
+    counter[0] = 0
+    n_chunks = bounds.shape[0] - 1
+    for _ in prange(n_workers):
+        c = next_chunk(counter)
+        while c < n_chunks:
+            for a in range(bounds[c], bounds[c + 1]):
+                counts[a] = _scan_row(X, n_fluid, cc, ncell, cell_start, cell_fluid_end,
+                                      cell_items, lo, cell, radius2, a, counts, 0, False,
+                                      dim_tag)
+            c = next_chunk(counter)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, row_start, nbr,
-               dim_tag):
-    n = X.shape[1]
-    for a in prange(n):
-        _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, nbr,
-                  row_start[a], True, dim_tag)
+def _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items, lo, cell,
+               radius2, row_start, nbr, dim_tag, bounds, counter, n_workers):
+    """Writes row a at ``nbr[row_start[a]:row_start[a + 1]]``, in chunks as :func:`_count_rows`."""
+    counter[0] = 0
+    n_chunks = bounds.shape[0] - 1
+    for _ in prange(n_workers):
+        c = next_chunk(counter)
+        while c < n_chunks:
+            for a in range(bounds[c], bounds[c + 1]):
+                _scan_row(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items, lo,
+                          cell, radius2, a, nbr, row_start[a], True, dim_tag)
+            c = next_chunk(counter)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, out, at, write,
-              dim_tag):
+def _gap(x, lo_edge, hi_edge):
+    """Distance along one axis from coordinate x to the interval [lo_edge, hi_edge]."""
+    if x < lo_edge:
+        return lo_edge - x
+    if x > hi_edge:
+        return x - hi_edge
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _scan_row(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items, lo, cell,
+              radius2, a, out, at, write, dim_tag):
     """Neighbours of internal particle a within the radius; counts, or writes them at ``at``.
     ``dim_tag`` (a tuple of dim zeros) makes the dimension a compile-time constant, as in the
-    passes of :mod:`.rates`: the 2D scan has no z loop or branch left."""
+    passes of :mod:`.rates`: the 2D scan has no z loop or branch left.
+
+    Two shortcuts leave the row (its members and their order) as a scan of every member of
+    the 3^d cells gives it: a neighbour cell whose box lies farther than the radius from
+    particle a is not visited (its box widened by ``BOX_MARGIN`` cells, so that no rounding
+    of the binning can hide a neighbour), and a wall row visits only a cell's fluid members
+    (``cell_fluid_end``: the binning is stable over the fluid-first internal order, so a
+    cell's fluid members come before its walls; fixed walls do not interact)."""
     dim = len(dim_tag)
     wall_a = a >= n_fluid
     count = 0
@@ -133,15 +180,29 @@ def _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, out, at
     c2 = cc[2, a] if dim == 3 else 0
     n0, n1 = ncell[0], ncell[1]
     n2 = ncell[2] if dim == 3 else 1
+    margin = BOX_MARGIN * cell
     for i0 in range(max(c0 - 1, 0), min(c0 + 2, n0)):
+        g0 = _gap(xa0, lo[0] + i0 * cell - margin, lo[0] + (i0 + 1) * cell + margin)
+        g0 = g0 * g0
+        if g0 > radius2:
+            continue
         for i1 in range(max(c1 - 1, 0), min(c1 + 2, n1)):
+            g1 = _gap(xa1, lo[1] + i1 * cell - margin, lo[1] + (i1 + 1) * cell + margin)
+            g01 = g0 + g1 * g1
+            if g01 > radius2:
+                continue
             lo2 = max(c2 - 1, 0) if dim == 3 else 0
             hi2 = min(c2 + 2, n2) if dim == 3 else 1
             for i2 in range(lo2, hi2):
+                if dim == 3:
+                    g2 = _gap(xa2, lo[2] + i2 * cell - margin, lo[2] + (i2 + 1) * cell + margin)
+                    if g01 + g2 * g2 > radius2:
+                        continue
                 key = (i0 * n1 + i1) * n2 + i2 if dim == 3 else i0 * n1 + i1
-                for m in range(cell_start[key], cell_start[key + 1]):
+                end = cell_fluid_end[key] if wall_a else cell_start[key + 1]
+                for m in range(cell_start[key], end):
                     b = cell_items[m]
-                    if b == a or (wall_a and b >= n_fluid):
+                    if b == a:
                         continue
                     d0 = xa0 - X[0, b]
                     d1 = xa1 - X[1, b]
@@ -154,6 +215,20 @@ def _scan_row(X, n_fluid, cc, ncell, cell_start, cell_items, radius2, a, out, at
                             out[at + count] = b
                         count += 1
     return count
+
+
+@njit(cache=True, error_model="numpy")
+def _fluid_ends(cell_start, cell_items, n_fluid):
+    """Per cell, the end of its fluid members in ``cell_items`` (they come first)."""
+    n_cells = cell_start.shape[0] - 1
+    end = np.empty(n_cells, dtype=np.int64)
+    for key in range(n_cells):
+        m = cell_start[key]
+        stop = cell_start[key + 1]
+        while m < stop and cell_items[m] < n_fluid:
+            m += 1
+        end[key] = m
+    return end
 
 
 @dataclass
@@ -304,15 +379,24 @@ def build_neighbours(position: np.ndarray, n_fluid: int, radius: float,
     keys = np.empty(n, dtype=np.int64)
     _keys_of(cc, ncell, keys)
     cell_items, cell_start = _counting_sort(keys, int(np.prod(ncell)))
+    fluid_end = _fluid_ends(cell_start, cell_items, n_fluid)
     counts = np.empty(n, dtype=np.int64)
     r2 = radius * radius
     dim_tag = (0,) * X.shape[0]
-    _count_rows(X, n_fluid, cc, ncell, cell_start, cell_items, r2, counts, dim_tag)
+    threads = numba.get_num_threads()
+    counter = new_counter()
+    # the count: equal runs of rows, many per thread (a row's cost is not known yet)
+    _count_rows(X, n_fluid, cc, ncell, cell_start, fluid_end, cell_items, lo, cell, r2, counts,
+                dim_tag, chunk_bounds(np.zeros(n, dtype=np.int64), COUNT_CHUNKS_PER_THREAD * threads),
+                counter, threads)
     row_start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=row_start[1:])
     nbr = np.empty(int(row_start[-1]), dtype=np.int32)
-    _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_items, r2, row_start, nbr, dim_tag)
-    return NeighbourList(row_start, nbr, order, radius, position.copy(), n_builds)
+    # the fill: the passes' own chunks, balanced on the slots just counted (kept for them)
+    pairs = NeighbourList(row_start, nbr, order, radius, position.copy(), n_builds)
+    _fill_rows(X, n_fluid, cc, ncell, cell_start, fluid_end, cell_items, lo, cell, r2,
+               row_start, nbr, dim_tag, pairs.chunks(threads), counter, threads)
+    return pairs
 
 
 @njit(cache=True, error_model="numpy")
