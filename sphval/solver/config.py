@@ -72,7 +72,7 @@ class SimConfig:
     # --- remedies for the scheme as written (off = the paper exactly) -------------------
     density_diffusion: str = _f("delta-sph", "density diffusion: 'none' (paper as written) or 'delta-sph' (Molteni-Colagrossi)")
     delta: float = _f(0.1, "delta-SPH coefficient (used when density_diffusion = 'delta-sph')", lo=0.0, hi=1.0)
-    wall_model: str = _f("continuity", "how dummy-wall pressure is set (see `sphval list`): 'continuity' (dynamic wall), 'fixed-hydrostatic', 'adami' (Adami et al. 2012) or 'adami-free-slip'")
+    wall_model: str = _f("continuity", "how dummy-wall pressure is set (see `sphval list`): 'continuity' (dynamic wall), 'fixed-hydrostatic', 'adami' (Adami et al. 2012), 'adami-free-slip' or 'adami-free-slip-bed' (free slip on the bed only)")
     wall_pressure: str = _f("non-negative", "clamp on the wall model's pressure in eq. (11): 'eos' (none: can pull) or 'non-negative' (clamped at 0: walls push, never pull)")
     artificial_viscosity: str = _f("none", "artificial viscosity: 'none' (the paper) or 'monaghan' (coefficient av_alpha)")
     av_alpha: float = _f(0.01, "Monaghan artificial viscosity coefficient alpha (artificial_viscosity = 'monaghan')", lo=0.0, hi=1.0)

@@ -42,6 +42,8 @@ from .turbulence import (
     yoshizawa_k,
 )
 from .walls import (
+    adami_free_slip_bed_from_sums,
+    adami_free_slip_bed_wall_pass,
     adami_free_slip_from_sums,
     adami_free_slip_wall_pass,
     adami_from_sums,
@@ -209,6 +211,11 @@ WALL_MODELS = _registry(
           "wall free-slip in the viscous and strain-rate terms (its velocity there the "
           "fluid's own average: no shear)", paper="open",
           apply=adami_free_slip_wall_pass, compiled=1, extra=adami_free_slip_from_sums),
+    Model("adami-free-slip-bed", "Adami, Hu & Adams 2012 pressure and density as 'adami'; "
+          "a slip condition per surface: the bed free-slip, the end and side walls and "
+          "obstacles no-slip, in the viscous and strain-rate terms", paper="open",
+          apply=adami_free_slip_bed_wall_pass, compiled=1,
+          extra=adami_free_slip_bed_from_sums),
 )
 
 

@@ -68,7 +68,7 @@ SCHEME_REASONS = {
                 "adapts dt to the CFL, force and viscous limits",
     "wall_model": "not given by the paper (dummy particles only): both use the dynamic wall "
                   "(density by continuity, pressure by EOS (15)); 'fixed-hydrostatic', "
-                  "'adami' and 'adami-free-slip' are the alternatives",
+                  "'adami', 'adami-free-slip' and 'adami-free-slip-bed' are the alternatives",
     "k_closure": "the paper's k = -R_ii/2 is circular: both use k = C_I (Cs h)^2 2S:S; "
                  "'dalrymple-rogers' (k = C_I dx^2 2S:S) is the alternative",
 }

@@ -48,13 +48,14 @@ from .checkpoint import CheckpointError, Checkpoints, LoopState
 from .config import SimConfig
 from .diagnostics import sample
 from .execution import Execution
-from .geometry import GATE, initial_state, tank_geometry
+from .geometry import GATE, WALL, initial_state, tank_geometry
 from .kernels import make_kernel
 from .models import INTEGRATORS, START
 from .probes import ProbeSampler
 from .sanity import SanityMonitor, stability_limits, state_maxima
 from .walls import (
     WallContext,
+    bed_rows,
     gate_is_clear,
     gate_lift,
     outside_count,
@@ -114,8 +115,9 @@ def wall_context(cfg: SimConfig, init, n: int | None = None) -> WallContext:
     n = init.position.shape[1] if n is None else n
     acc = [np.zeros(n - nf) for _ in range(cfg.dim)]
     slip = np.flatnonzero(init.kind[nf:n] == GATE) if cfg.gate_slip == "free-slip" else None
+    bed = bed_rows(init.position[:, nf:n], init.kind[nf:n], tank_geometry(cfg), WALL)
     return WallContext(nf, init.pressure[nf:n].copy(), acc,
-                       tuple([0.0] * (cfg.dim - 1) + [-cfg.gravity]), slip)
+                       tuple([0.0] * (cfg.dim - 1) + [-cfg.gravity]), slip, bed)
 
 
 def choose_dt(cfg: SimConfig, state: State, rates, n_fluid: int,

@@ -30,6 +30,14 @@ its density, its velocity); the models differ in the wall rows:
   boundary layer is far thinner than dx, and mirroring for no-slip puts the whole
   wall-to-fluid velocity jump into one particle spacing, where the viscous and Smagorinsky
   terms read it as shear.
+* ``adami-free-slip-bed`` (:func:`adami_free_slip_bed_wall_pass`): the same pressure and
+  density, free slip on the bed and no slip on every other wall (the tank's end and side
+  walls, obstacles): a slip condition per surface. The bed rows (:func:`bed_rows`) are the
+  tank-wall particles under the floor (z < 0) within the tank's horizontal extent; the
+  corner blocks under the floor and behind an end or side wall are no-slip, as that wall.
+  The loads issue's hypothesis: with every wall free-slip the run-up on the end wall has no
+  friction, and the water it lifts holds the post-impact pressure high; a no-slip end wall
+  with a frictionless bed keeps the surge's speed and brakes the run-up.
 
 The gate (``gate`` != "none"): one slab of ``wall_layers`` columns of wall particles on the
 downstream face x = d1 of the reservoir, from the bed to the top of the tank walls, lifted
@@ -66,6 +74,7 @@ class WallContext:
     wall_acceleration: list  # per dimension: prescribed acceleration a_w [m/s^2]
     gravity: tuple  # the gravity vector g [m/s^2]
     free_slip: np.ndarray | None = None  # wall rows (index from n_fluid) that are free-slip (the gate)
+    bed: np.ndarray | None = None  # wall rows (index from n_fluid) of the bed (bed_rows)
 
 
 @dataclass
@@ -152,7 +161,38 @@ def adami_free_slip_from_sums(cfg, ctx, sums, velocity, density, pressure) -> Wa
     return adami_from_sums(cfg, ctx, sums, velocity, density, pressure, no_slip=False)
 
 
-def adami_from_sums(cfg, ctx, sums, velocity, density, pressure, no_slip: bool = True) -> WallState:
+def adami_free_slip_bed_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallState:
+    """Adami et al. (2012) eqs. (27)-(28) for the wall's pressure and density; the bed
+    free-slip (u_w = u~_w), every other wall no-slip (u_w = 2 v_w - u~_w) in the viscous and
+    strain-rate terms (module docstring)."""
+    return adami_free_slip_bed_from_sums(
+        cfg, ctx, wall_sums(cfg, ctx, kernel, pg, velocity, density, pressure),
+        velocity, density, pressure)
+
+
+def adami_free_slip_bed_from_sums(cfg, ctx, sums, velocity, density, pressure) -> WallState:
+    """:func:`adami_from_sums` with the no-slip mirror on every wall row but the bed's
+    (``ctx.bed``), which take u_w = u~_w."""
+    no_slip = np.ones(len(density) - ctx.n_fluid, dtype=bool)
+    if ctx.bed is not None:
+        no_slip[ctx.bed] = False
+    return adami_from_sums(cfg, ctx, sums, velocity, density, pressure, no_slip=no_slip)
+
+
+def bed_rows(wall_position: np.ndarray, wall_kind: np.ndarray, geom: TankGeometry,
+             tank_kind: int) -> np.ndarray:
+    """The wall rows (index from n_fluid) of the bed: tank-wall particles (``tank_kind``)
+    under the floor (z < 0) and inside the tank's horizontal extent (0 < x < length, and
+    0 < y < width in 3D). The corner blocks behind an end or side wall are not bed rows."""
+    inside = (wall_kind == tank_kind) & (wall_position[-1] < 0.0)
+    hi = geom.interior_hi
+    for k in range(geom.dim - 1):
+        inside &= (wall_position[k] > 0.0) & (wall_position[k] < hi[k])
+    return np.flatnonzero(inside)
+
+
+def adami_from_sums(cfg, ctx, sums, velocity, density, pressure,
+                    no_slip: bool | np.ndarray = True) -> WallState:
     """The per-wall algebra of Adami et al. (2012) from :func:`wall_sums`:
 
     * eq. (27): p_w = [sum_f p_f W_wf + sum_d (g - a_w)_d sum_f (r_w - r_f)_d rho_f W_wf]
@@ -160,7 +200,8 @@ def adami_from_sums(cfg, ctx, sums, velocity, density, pressure, no_slip: bool =
     * eq. (28) with the linear EOS: rho_w = EOS (15) inverted of p_w;
     * eqs. (22)-(23): u_w = 2 v_w - u~_w, u~_w = sum_f v_f W_wf / sum_f W_wf (no-slip), v_w
       where the wall has no fluid neighbour (for the viscous and strain-rate terms only);
-      with ``no_slip=False`` u_w = u~_w (free slip: no relative velocity, no shear)."""
+      with ``no_slip=False`` u_w = u~_w (free slip: no relative velocity, no shear);
+      ``no_slip`` a boolean array over the wall rows chooses per row."""
     sum_w, sum_p, sum_r, sum_u = sums
     nf = ctx.n_fluid
     num = sum_p
@@ -179,7 +220,10 @@ def adami_from_sums(cfg, ctx, sums, velocity, density, pressure, no_slip: bool =
         u_tilde = sum_u[d] / safe
         v_w = velocity[d][nf:]
         u = np.array(velocity[d], dtype=float)
-        u[nf:] = np.where(has, 2.0 * v_w - u_tilde if no_slip else u_tilde, v_w)
+        if isinstance(no_slip, np.ndarray):  # per row: the mirror where True, else u~_w
+            u[nf:] = np.where(has, np.where(no_slip, 2.0 * v_w - u_tilde, u_tilde), v_w)
+        else:
+            u[nf:] = np.where(has, 2.0 * v_w - u_tilde if no_slip else u_tilde, v_w)
         mirrored.append(u)
     return WallState(pressure, density, mirrored)
 

@@ -6,16 +6,21 @@ import math
 import numpy as np
 import pytest
 
-from sphval.solver.setup import resolve
 from sphval.solver.eos import pressure_from_density
 from sphval.solver.equations import pair_geometry
 from sphval.solver.geometry import GATE, WALL, initial_state
 from sphval.solver.neighbours import brute_force_pairs, build_pairs
+from sphval.solver.setup import resolve
 from sphval.solver.simulation import kernel_for, simulate, wall_context
-from sphval.solver.walls import (adami_free_slip_wall_pass, adami_wall_pass,
-                                 fixed_hydrostatic_wall_pass, gate_lift)
+from sphval.solver.walls import (
+    adami_free_slip_bed_wall_pass,
+    adami_free_slip_wall_pass,
+    adami_wall_pass,
+    fixed_hydrostatic_wall_pass,
+    gate_lift,
+)
 
-WALL_MODELS = ["continuity", "fixed-hydrostatic", "adami", "adami-free-slip"]
+WALL_MODELS = ["continuity", "fixed-hydrostatic", "adami", "adami-free-slip", "adami-free-slip-bed"]
 
 
 @pytest.fixture(scope="module", params=WALL_MODELS)
@@ -64,6 +69,7 @@ def _hydrostatic_pass(model, velocity=None):
     p = pressure_from_density(init.density, cfg.rho0, cfg.sound_speed)
     ctx = wall_context(cfg, init)
     fn = {"adami": adami_wall_pass, "adami-free-slip": adami_free_slip_wall_pass,
+          "adami-free-slip-bed": adami_free_slip_bed_wall_pass,
           "fixed-hydrostatic": fixed_hydrostatic_wall_pass}[model]
     return cfg, init, pg, fn(cfg, ctx, kernel, pg, vel, init.density, p)
 
@@ -125,6 +131,38 @@ def test_adami_free_slip_pass_gives_the_wall_the_fluid_velocity_and_adami_pressu
     touched = np.unique(pg.j[pg.j >= nf])
     for d in range(2):
         assert np.allclose(ws.velocity[d][touched], U[d])
+        assert np.all(ws.velocity[d][:nf] == U[d])
+    assert np.array_equal(ws.pressure, no_slip.pressure)
+    assert np.array_equal(ws.density, no_slip.density)
+
+
+def test_adami_free_slip_bed_pass_slips_on_the_bed_only():
+    """A slip condition per surface: a uniform fluid velocity U gives the bed's rows u_w = U
+    (free slip) and every other touched wall row u_w = -U (the no-slip mirror); pressure and
+    density are Adami's. The bed rows are the tank-wall particles under the floor within the
+    tank's horizontal extent, the corner blocks excluded."""
+    from sphval.solver.geometry import tank_geometry
+    from sphval.solver.walls import bed_rows
+
+    U = (0.3, -0.1)
+    vel = _uniform_fluid_velocity(U)
+    cfg, init, pg, ws = _hydrostatic_pass("adami-free-slip-bed", vel)
+    _, _, _, no_slip = _hydrostatic_pass("adami", vel)
+    nf = init.n_fluid
+    wpos = init.position[:, nf:]
+    bed = bed_rows(wpos, init.kind[nf:], tank_geometry(cfg), WALL)
+    assert np.all(wpos[-1][bed] < 0.0)
+    assert np.all((wpos[0][bed] > 0.0) & (wpos[0][bed] < tank_geometry(cfg).interior_hi[0]))
+    is_bed = np.zeros(len(init.kind), dtype=bool)
+    is_bed[nf + bed] = True
+    touched = np.unique(pg.j[pg.j >= nf])
+    on_bed, off_bed = touched[is_bed[touched]], touched[~is_bed[touched]]
+    assert on_bed.size > 10 and off_bed.size > 10  # the bed and the side walls both touch water
+    corner = touched[(init.position[-1][touched] < 0.0) & ~is_bed[touched]]
+    assert corner.size > 0  # corner blocks under the floor are walls, not bed
+    for d in range(2):
+        assert np.allclose(ws.velocity[d][on_bed], U[d])
+        assert np.allclose(ws.velocity[d][off_bed], -U[d])
         assert np.all(ws.velocity[d][:nf] == U[d])
     assert np.array_equal(ws.pressure, no_slip.pressure)
     assert np.array_equal(ws.density, no_slip.density)
