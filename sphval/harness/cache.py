@@ -49,7 +49,7 @@ SOLVER_SCHEMA = 2  # bump when the solver's results change (CHANGELOG.md says wh
 MARKER = rundir.MARKER
 COMPLETED = rundir.COMPLETED
 FAILED = rundir.FAILED
-PENDING = "pending"
+PENDING = rundir.PENDING
 CORRUPT = rundir.CORRUPT  # files that do not match the marker: reported and redone
 
 # configuration columns always in the index (swept parameters are added)
@@ -205,18 +205,11 @@ class ResultStore:
     def status(self, key: str) -> str:
         """'completed', 'failed', 'pending' (missing or without the marker) or 'corrupt'
         (the files do not match the marker: the reason is kept in ``self.corrupt``)."""
-        d = self.run_dir(key)
-        try:
-            status = verify_marker(d, key)
-        except (FileNotFoundError, NotADirectoryError):
-            return PENDING
-        except CorruptRunError as exc:
-            self.corrupt[key] = str(exc)
-            return CORRUPT
-        except OSError as exc:
-            self.corrupt[key] = f"unreadable: {exc.strerror}"
-            return CORRUPT
-        self.corrupt.pop(key, None)
+        status, reason = rundir.marker_status_reason(self.run_dir(key), key)
+        if status == CORRUPT:
+            self.corrupt[key] = str(reason)
+        else:
+            self.corrupt.pop(key, None)
         return status
 
     def run_info(self, key: str) -> dict:

@@ -41,6 +41,7 @@ __all__ = [
     "FORCE_COLUMN", "PROBE_U_COLUMN", "COMPLETED", "FAILED", "RunDirError",
     "front_column", "front_columns", "load_json", "read_json", "read_config", "read_meta",
     "read_timeseries", "read_numeric_csv", "numeric_columns", "first_line", "marker_status",
+    "marker_status_reason",
     "write_marker", "verify_marker", "marker_key", "update_marker", "CorruptRunError", "CORRUPT",
     "snapshot_paths", "load_snapshot", "snapshot_time", "require_float",
 ]
@@ -273,6 +274,25 @@ def _read_marker(run_dir: Path) -> dict:
     return data
 
 
+PENDING = "pending"
+
+
+def marker_status_reason(run_dir, key: str | None = None) -> tuple[str, str | None]:
+    """(status, reason) of a run folder from its marker: 'completed' or 'failed' as
+    :func:`verify_marker` finds them (reason None), 'pending' without a marker (or without
+    the folder), 'corrupt' with the first mismatch or read error as the reason. Every reader
+    of a run's status asks this (:func:`marker_status`, the cache's
+    :meth:`~sphval.harness.cache.ResultStore.status`, the paper report)."""
+    try:
+        return verify_marker(run_dir, key), None
+    except (FileNotFoundError, NotADirectoryError):
+        return PENDING, None
+    except CorruptRunError as exc:
+        return CORRUPT, str(exc)
+    except OSError as exc:
+        return CORRUPT, f"unreadable: {exc.strerror}"
+
+
 def verify_marker(run_dir, key: str | None = None) -> str:
     """The status the marker records ('completed' or 'failed'), after checking that the
     marker is well-formed, names ``key`` (when given), and that the directory holds exactly
@@ -326,13 +346,10 @@ def update_marker(run_dir, names) -> None:
 
 def marker_status(run_dir, key: str | None = None) -> str | None:
     """'completed' or 'failed' from a marker that verifies, :data:`CORRUPT` when the files
-    do not match it, None without a marker (an unfinished run)."""
-    try:
-        return verify_marker(run_dir, key)
-    except (FileNotFoundError, NotADirectoryError):
-        return None
-    except (CorruptRunError, OSError):
-        return CORRUPT
+    do not match it, None without a marker (an unfinished run):
+    :func:`marker_status_reason` without the reason."""
+    status, _ = marker_status_reason(run_dir, key)
+    return None if status == PENDING else status
 
 
 def snapshot_paths(run_dir) -> list[Path]:

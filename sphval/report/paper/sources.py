@@ -22,7 +22,6 @@ from pathlib import Path
 
 from ...io import rundir
 from ...io.compact import CompactRun, compact_files, read_compact
-from ...io.rundir import CorruptRunError
 from ...io.verify import verify_run
 
 __all__ = ["DeclaredRun", "Missing", "PaperRun", "find_missing", "gather"]
@@ -69,14 +68,11 @@ class Missing:
 def _cache_status(results: Path | None, key: str) -> tuple[str, str | None]:
     """('completed' | 'failed' | 'corrupt' | 'pending', the reason for the middle two)."""
     if results is None:
-        return "pending", None
+        return rundir.PENDING, None
     d = results / "runs" / key
-    try:
-        status = rundir.verify_marker(d, key)
-    except (FileNotFoundError, NotADirectoryError):
-        return "pending", None
-    except (CorruptRunError, OSError) as exc:
-        return "corrupt", str(exc).splitlines()[0]
+    status, reason = rundir.marker_status_reason(d, key)
+    if status == rundir.CORRUPT:
+        return status, str(reason).splitlines()[0]
     if status == rundir.FAILED:
         info = rundir.load_json(d / rundir.RUN_INFO) or {}
         return status, str(info.get("reason") or "see its run folder").splitlines()[0]
