@@ -20,6 +20,7 @@ __all__ = [
     "LOWPASS_ORDER",
     "NO_SAMPLES",
     "band_fraction",
+    "mean_excess",
     "first_peak",
     "impulse",
     "lowpass",
@@ -87,6 +88,25 @@ def band_fraction(T, P, T_ref, lo_ref, hi_ref, window) -> dict:
             "whole_window": bool(whole),
             "reason": None if whole else f"the run covers T = {covered[0]:.2f}-{covered[1]:.2f} "
                                          f"of {list(window)} only"}
+
+
+def mean_excess(T, P, T_ref, median_ref, window) -> dict:
+    """How far (T, P) sits above the reference's median over ``window``: the mean of
+    P - median (the median interpolated linearly onto T) over the samples with T in the
+    window and in the reference's T range, in P's units (the post-impact plateau's offset,
+    which a band fraction only counts); a missing sample reads 0 as in :func:`band_fraction`.
+    None (with the reason) without such a sample."""
+    if no_samples(P):
+        return {"mean_excess": None, "n_used": 0, "reason": NO_SAMPLES}
+    T = np.asarray(T, dtype=float)
+    P = np.nan_to_num(np.asarray(P, dtype=float), nan=0.0)  # a dry sensor reads 0, as above
+    sel = (T >= window[0]) & (T <= window[1]) & (T >= T_ref[0]) & (T <= T_ref[-1])
+    n = int(sel.sum())
+    if n == 0:
+        return {"mean_excess": None, "n_used": 0,
+                "reason": f"no simulated sample with T in {list(window)}"}
+    d = P[sel] - np.interp(T[sel], T_ref, median_ref)
+    return {"mean_excess": float(d.mean()), "n_used": n, "reason": None}
 
 
 def first_peak(x, y, onset_level: float, window: float) -> dict:

@@ -68,6 +68,23 @@ def test_band_fraction_inside_outside_and_missing_as_zero():
     assert PM.band_fraction(T[:100], P[:100], Tr, lo, hi, (2.0, 7.0))["fraction"] is None
 
 
+def test_mean_excess_is_the_mean_offset_from_the_median_in_the_window():
+    Tr = np.linspace(0, 7.15, 1000)
+    med = 0.5 + 0.01 * Tr  # a sloping median: interpolated, not taken as a constant
+    T = np.linspace(0, 7, 701)
+    P = 0.5 + 0.01 * T + np.where(T < 4.5, 0.3, -0.1)
+    got = PM.mean_excess(T, P, Tr, med, (2.0, 7.0))
+    sel = (T >= 2.0) & (T <= 7.0)
+    assert got["mean_excess"] == pytest.approx(np.mean(np.where(T[sel] < 4.5, 0.3, -0.1)))
+    assert got["n_used"] == int(sel.sum())
+    dry = np.where(T < 4.5, np.nan, P)  # missing reads 0, as in band_fraction
+    want = np.mean(np.where(T[sel] < 4.5, 0.0, P[sel]) - (0.5 + 0.01 * T[sel]))
+    assert PM.mean_excess(T, dry, Tr, med, (2.0, 7.0))["mean_excess"] == pytest.approx(want)
+    none = PM.mean_excess(T, np.full_like(T, np.nan), Tr, med, (2.0, 7.0))
+    assert none["mean_excess"] is None and none["reason"] == PM.NO_SAMPLES
+    assert PM.mean_excess(T[:100], P[:100], Tr, med, (2.0, 7.0))["mean_excess"] is None
+
+
 def test_lowpass_keeps_slow_and_removes_fast():
     t = np.arange(0, 1.0, 1 / 2000)
     slow = np.sin(2 * np.pi * 5 * t)
@@ -125,6 +142,7 @@ def test_compare_lobovsky_with_the_experiment_median_itself(tmp_path):
     assert m["pressure"]["sensors"]["sensor3"]["missing_fraction"] == 1.0
     assert m["summary"]["p2_band_fraction"] == s2["raw"]["band"]["fraction"]
     assert "p2_band_fraction_f" in m["summary"]  # the filtered signal beside the raw one
+    assert m["summary"]["p2_plateau_excess"] == s2["raw"]["plateau"]["mean_excess"]
     assert json.loads((d / "metrics.json").read_text())["pressure"]["conventions"]["filter"]
     text = C.format_table(m)
     assert "Impact pressures" in text and "Butterworth" in text

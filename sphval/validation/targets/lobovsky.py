@@ -32,7 +32,15 @@ import numpy as np
 import pandas as pd
 
 from ..nondim import G_DEFAULT, impact_pressure, impact_time
-from ..pressure import band_fraction, first_peak, impulse, lowpass, peak, range_verdict
+from ..pressure import (
+    band_fraction,
+    first_peak,
+    impulse,
+    lowpass,
+    mean_excess,
+    peak,
+    range_verdict,
+)
 from ..reference import LOBOVSKY_H_M, load_reference
 from . import sensors
 from .base import RunInput, Target, declaring_case
@@ -182,6 +190,7 @@ def compare_frame(cfg: dict, frame: pd.DataFrame) -> dict:
             for kind, P in signals.items():
                 fp = first_peak(T, P, ONSET_P, IMPACT_WINDOW_T)
                 block[kind] = {"band": band_fraction(T, P, lo.x, lo.y, hi.y, BAND_WINDOW_T),
+                               "plateau": mean_excess(T, P, med.x, med.y, BAND_WINDOW_T),
                                **fp, "impulse": impulse(T, P, fp["onset"], IMPACT_WINDOW_T)}
                 sensors.differences(block[kind], block["experiment"], ("peak", "peak_time", "impulse", "onset"))
         else:
@@ -221,6 +230,7 @@ def summary(result: dict) -> dict:
         if kind not in b:
             continue
         out[f"p2_band_fraction{suffix}"] = b[kind]["band"]["fraction"]
+        out[f"p2_plateau_excess{suffix}"] = b[kind].get("plateau", {}).get("mean_excess")
         out[f"p2_peak{suffix}"] = b[kind]["peak"]
         out[f"p2_peak_T{suffix}"] = b[kind]["peak_time"]
         out[f"p2_impulse{suffix}"] = b[kind]["impulse"]
