@@ -133,6 +133,7 @@ def test_compare_lobovsky_with_the_experiment_median_itself(tmp_path):
     m = C.compare_run(d)
     s2 = m["pressure"]["sensors"]["sensor2"]
     assert s2["raw"]["band"]["fraction"] > 0.98
+    assert abs(s2["raw"]["plateau"]["mean_excess"]) < 0.02  # rho g H: it is the median
     assert s2["raw"]["peak"] == pytest.approx(s2["experiment"]["peak"], abs=0.01)
     dT = impact_time(1 / cfg.probe_rate, 0.3, cfg.gravity)  # one sample
     assert s2["raw"]["peak_time"] == pytest.approx(s2["experiment"]["peak_time"], abs=dT)
