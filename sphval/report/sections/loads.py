@@ -57,7 +57,7 @@ def _table(runs: list[Run], axes) -> str:
         headers += [f"sensor {n} point", f"sensor {n} wall", f"sensor {n} wall (g)",
                     f"sensor {n} exp"]
     headers += ["sensor 2 band (point)", "sensor 2 band (wall)", "sensor 2 band (wall, g)",
-                "floor gap [dx]", "wall gap [dx]"]
+                "sensor 2 plateau − median [ρgH] (protocol)", "floor gap [dx]", "wall gap [dx]"]
     t = Table(headers, left=(0,))
     for r in sorted(runs, key=lambda r: sort_key(r, axes)):
         s = _summary(r)
@@ -67,7 +67,7 @@ def _table(runs: list[Run], axes) -> str:
             row += [_ratio_cell(s.get(f"p{n}_peak"), exp), _ratio_cell(s.get(f"p{n}_peak_w"), exp),
                     _ratio_cell(s.get(f"p{n}_peak_g"), exp), num(exp, ".2f")]
         row += [num(s.get("p2_band_fraction"), ".2f"), num(s.get("p2_band_fraction_w"), ".2f"),
-                num(s.get("p2_band_fraction_g"), ".2f"),
+                num(s.get("p2_band_fraction_g"), ".2f"), num(s.get("p2_plateau_excess_p"), "+.2f"),
                 num(s.get("floor_gap_dx"), ".2f"), num(s.get("wall_gap_dx"), ".2f")]
         t.row(row)
     return t.html()
