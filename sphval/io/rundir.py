@@ -290,7 +290,8 @@ def marker_status_reason(run_dir, key: str | None = None) -> tuple[str, str | No
     except CorruptRunError as exc:
         return CORRUPT, str(exc)
     except OSError as exc:
-        return CORRUPT, f"unreadable: {exc.strerror}"
+        where = f"{exc.filename}: " if exc.filename else ""
+        return CORRUPT, f"unreadable: {where}{exc.strerror}"
 
 
 def verify_marker(run_dir, key: str | None = None) -> str:

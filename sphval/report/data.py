@@ -221,15 +221,11 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
     for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
         if keys is not None and d.name not in keys:
             continue
-        mark = rundir.marker_status(d, d.name)
+        mark, reason = rundir.marker_status_reason(d, d.name)
         rj = _read_json(d / rundir.RUN_INFO)
         member = keys is not None or (rj is not None and name in (rj.get("experiments") or []))
         if mark == rundir.CORRUPT and member:
-            try:
-                rundir.verify_marker(d, d.name)
-                why = "files differ from its marker"
-            except (rundir.RunDirError, OSError) as exc:
-                why = str(exc).split(": ", 1)[-1]
+            why = str(reason).split(": ", 1)[-1] if reason else "files differ from its marker"
             failed.append(Run(key=d.name, label=d.name, status=rundir.FAILED,
                               reason=f"corrupt run (redone by the next sweep): {why}",
                               params={}, experiments=[name], path=d))

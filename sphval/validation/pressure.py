@@ -106,7 +106,13 @@ def mean_excess(T, P, T_ref, median_ref, window) -> dict:
         return {"mean_excess": None, "n_used": 0,
                 "reason": f"no simulated sample with T in {list(window)}"}
     d = P[sel] - np.interp(T[sel], T_ref, median_ref)
-    return {"mean_excess": float(d.mean()), "n_used": n, "reason": None}
+    covered = [float(T[sel][0]), float(T[sel][-1])]
+    step = float(np.median(np.diff(T))) if T.size > 1 else 0.0
+    whole = covered[1] >= min(window[1], T_ref[-1]) - 1.5 * step
+    return {"mean_excess": float(d.mean()), "n_used": n, "covered_T": covered,
+            "whole_window": bool(whole),
+            "reason": None if whole else f"the run covers T = {covered[0]:.2f}-{covered[1]:.2f} "
+                                         f"of {list(window)} only"}
 
 
 def first_peak(x, y, onset_level: float, window: float) -> dict:

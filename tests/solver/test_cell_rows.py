@@ -80,6 +80,18 @@ def _states():
     g = np.arange(0.0, 0.5001, 0.05)
     pos = np.array(np.meshgrid(g, g, indexing="ij")).reshape(2, -1)
     out.append(("faces", pos, pos.shape[1] // 2, 0.1))
+    # points one ulp below the face of the cell they are binned into (0.3, 0.6, 0.7, ... of
+    # k / 10 against k * 0.1): without the boxes' margin these rows lose neighbours
+    g = np.arange(0, 41) / 10
+    pos = np.array(np.meshgrid(g, g[:6], indexing="ij")).reshape(2, -1)
+    out += [("ulp-edges-2d", pos, pos.shape[1] // 2, 0.1),
+            ("ulp-edges-2d-all-fluid", pos, pos.shape[1], 0.1),
+            ("ulp-edges-2d-no-fluid", pos, 0, 0.1)]
+    pos3 = np.array(np.meshgrid(g[:21], g[:6], g[:5], indexing="ij")).reshape(3, -1)
+    out.append(("ulp-edges-3d", pos3, pos3.shape[1] // 2, 0.1))
+    # a cloud far from the origin (rounding of large coordinates)
+    pos = rng.uniform(0.0, 1.0, (2, 1200)) + 1e5
+    out.append(("offset-cloud", pos, 1199, 0.08))
     return out
 
 
@@ -94,7 +106,7 @@ def test_rows_equal_the_plain_scan(state, threads):
         fast = build_neighbours(pos, n_fluid, radius)
     finally:
         numba.set_num_threads(before)
-    assert row_start[-1] > 0
+    assert row_start[-1] > 0 or n_fluid == 0  # walls alone have no pairs
     assert np.array_equal(fast.order, order)
     assert np.array_equal(fast.row_start, row_start)
     assert np.array_equal(fast.nbr.astype(np.int64), nbr)

@@ -76,7 +76,9 @@ def test_mean_excess_is_the_mean_offset_from_the_median_in_the_window():
     got = PM.mean_excess(T, P, Tr, med, (2.0, 7.0))
     sel = (T >= 2.0) & (T <= 7.0)
     assert got["mean_excess"] == pytest.approx(np.mean(np.where(T[sel] < 4.5, 0.3, -0.1)))
-    assert got["n_used"] == int(sel.sum())
+    assert got["n_used"] == int(sel.sum()) and got["whole_window"] and got["reason"] is None
+    part = PM.mean_excess(T[:400], P[:400], Tr, med, (2.0, 7.0))  # ends at T = 3.99
+    assert not part["whole_window"] and "covers T = 2.00-3.99" in part["reason"]
     dry = np.where(T < 4.5, np.nan, P)  # missing reads 0, as in band_fraction
     want = np.mean(np.where(T[sel] < 4.5, 0.0, P[sel]) - (0.5 + 0.01 * T[sel]))
     assert PM.mean_excess(T, dry, Tr, med, (2.0, 7.0))["mean_excess"] == pytest.approx(want)

@@ -11,7 +11,8 @@ The domain's bounding box is cut into cubic cells no smaller than the search rad
    fluid-first convention (fluid index < n_fluid) holds in both orders;
 2. bins every particle into its cell (counting sort, stable);
 3. counts, then fills, the neighbours of every particle within the search radius in a
-   parallel loop over particles (one row per particle, no atomics): row a lists every b
+   parallel loop over particles (one row per particle, written by one thread; the only
+   atomic is the counter that hands out chunks of rows): row a lists every b
    with |r_a - r_b| <= radius except a itself, and no wall-wall pair (fixed walls do not
    interact). Within a row the order is fixed (neighbour cells in x-major order, then
    the cell's members in slot order), so the list, and every sum over it, is the same
@@ -44,7 +45,7 @@ from .schedule import CHUNKS_PER_THREAD, chunk_bounds, new_counter, next_chunk
 MAX_CELLS_PER_PARTICLE = 4
 # a neighbour cell is skipped when its box, widened by this many cells on every side, lies
 # farther than the search radius from the particle: far above the rounding of the binning
-# (a few ulps of a cell), far below a cell
+# (a few ulps of the coordinate, so safe while |x| / cell < ~1e9), far below a cell
 BOX_MARGIN = 1e-6
 # the neighbour count's chunks per thread (equal runs of rows: the fluid rows, first, are the
 # costly ones, so the runs must be short enough for the threads to share them)

@@ -77,7 +77,7 @@ RANGE_KEYS = tuple(f"p{n}_{k}{s}" for n in (1, 2, 3, 4) for _, s in SIGNALS for 
     f"p{n}_{k}" for n in (1, 2, 3, 4) for k in
     ("peak_median", "peak_p025", "peak_p975", "peak_sens_min", "peak_sens_max"))
 SUMMARY_KEYS = tuple(f"p2_{k}{s}" for _, s in SIGNALS for k in
-                     ("band_fraction", "peak", "peak_T", "impulse")) + (
+                     ("band_fraction", "plateau_excess", "peak", "peak_T", "impulse")) + (
     "p2_peak_exp", "p2_peak_T_exp", "p2_impulse_exp") + tuple(
     f"p{n}_peak{s}" for n in (1, 3) for _, s in SIGNALS) + ("p1_peak_exp", "p3_peak_exp") + RANGE_KEYS
 
