@@ -65,29 +65,47 @@ def lowpass(t, p, cutoff_hz: float = LOWPASS_HZ, order: int = LOWPASS_ORDER) -> 
     return filtfilt(b, a, p)
 
 
+def _in_window(T, P, T_ref, window):
+    """(T, P) of the samples with T in ``window`` and in the reference's T range, a missing
+    sample reading 0 (a dry sensor); None when there is none."""
+    T = np.asarray(T, dtype=float)
+    P = np.nan_to_num(np.asarray(P, dtype=float), nan=0.0)
+    sel = (T >= window[0]) & (T <= window[1]) & (T >= T_ref[0]) & (T <= T_ref[-1])
+    if not sel.any():
+        return None
+    return T[sel], P[sel]
+
+
+def _no_sample_in(window) -> str:
+    return f"no simulated sample with T in {list(window)}"
+
+
+def _coverage(T, T_used, T_ref, window) -> dict:
+    """Which part of ``window`` the used samples ``T_used`` (of all samples ``T``) cover:
+    ``covered_T``, ``whole_window`` and the reason when it is not whole."""
+    T = np.asarray(T, dtype=float)
+    covered = [float(T_used[0]), float(T_used[-1])]
+    step = float(np.median(np.diff(T))) if T.size > 1 else 0.0
+    whole = covered[1] >= min(window[1], T_ref[-1]) - 1.5 * step
+    return {"covered_T": covered, "whole_window": bool(whole),
+            "reason": None if whole else f"the run covers T = {covered[0]:.2f}-{covered[1]:.2f} "
+                                         f"of {list(window)} only"}
+
+
 def band_fraction(T, P, T_ref, lo_ref, hi_ref, window) -> dict:
     """Fraction of the samples (T, P) with T in ``window`` whose P lies in [lo, hi], the
     band interpolated linearly onto T. Only samples inside the reference's T range count.
     None (with :data:`NO_SAMPLES`) for a signal without a sample."""
     if no_samples(P):
         return {"fraction": None, "n_used": 0, "covered_T": None, "reason": NO_SAMPLES}
-    T = np.asarray(T, dtype=float)
-    P = np.nan_to_num(np.asarray(P, dtype=float), nan=0.0)
-    sel = (T >= window[0]) & (T <= window[1]) & (T >= T_ref[0]) & (T <= T_ref[-1])
-    n = int(sel.sum())
-    if n == 0:
+    used = _in_window(T, P, T_ref, window)
+    if used is None:
         return {"fraction": None, "n_used": 0, "covered_T": None,
-                "reason": f"no simulated sample with T in {list(window)}"}
-    lo = np.interp(T[sel], T_ref, lo_ref)
-    hi = np.interp(T[sel], T_ref, hi_ref)
-    inside = (P[sel] >= lo) & (P[sel] <= hi)
-    covered = [float(T[sel][0]), float(T[sel][-1])]
-    step = float(np.median(np.diff(T))) if T.size > 1 else 0.0
-    whole = covered[1] >= min(window[1], T_ref[-1]) - 1.5 * step
-    return {"fraction": float(inside.mean()), "n_used": n, "covered_T": covered,
-            "whole_window": bool(whole),
-            "reason": None if whole else f"the run covers T = {covered[0]:.2f}-{covered[1]:.2f} "
-                                         f"of {list(window)} only"}
+                "reason": _no_sample_in(window)}
+    Tw, Pw = used
+    inside = (Pw >= np.interp(Tw, T_ref, lo_ref)) & (Pw <= np.interp(Tw, T_ref, hi_ref))
+    return {"fraction": float(inside.mean()), "n_used": int(Tw.size),
+            **_coverage(T, Tw, T_ref, window)}
 
 
 def mean_excess(T, P, T_ref, median_ref, window) -> dict:
@@ -98,21 +116,13 @@ def mean_excess(T, P, T_ref, median_ref, window) -> dict:
     None (with the reason) without such a sample."""
     if no_samples(P):
         return {"mean_excess": None, "n_used": 0, "reason": NO_SAMPLES}
-    T = np.asarray(T, dtype=float)
-    P = np.nan_to_num(np.asarray(P, dtype=float), nan=0.0)  # a dry sensor reads 0, as above
-    sel = (T >= window[0]) & (T <= window[1]) & (T >= T_ref[0]) & (T <= T_ref[-1])
-    n = int(sel.sum())
-    if n == 0:
-        return {"mean_excess": None, "n_used": 0,
-                "reason": f"no simulated sample with T in {list(window)}"}
-    d = P[sel] - np.interp(T[sel], T_ref, median_ref)
-    covered = [float(T[sel][0]), float(T[sel][-1])]
-    step = float(np.median(np.diff(T))) if T.size > 1 else 0.0
-    whole = covered[1] >= min(window[1], T_ref[-1]) - 1.5 * step
-    return {"mean_excess": float(d.mean()), "n_used": n, "covered_T": covered,
-            "whole_window": bool(whole),
-            "reason": None if whole else f"the run covers T = {covered[0]:.2f}-{covered[1]:.2f} "
-                                         f"of {list(window)} only"}
+    used = _in_window(T, P, T_ref, window)
+    if used is None:
+        return {"mean_excess": None, "n_used": 0, "reason": _no_sample_in(window)}
+    Tw, Pw = used
+    d = Pw - np.interp(Tw, T_ref, median_ref)
+    return {"mean_excess": float(d.mean()), "n_used": int(Tw.size),
+            **_coverage(T, Tw, T_ref, window)}
 
 
 def first_peak(x, y, onset_level: float, window: float) -> dict:
