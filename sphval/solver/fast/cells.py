@@ -114,36 +114,25 @@ def fluid_order(position, n_fluid, lo, cell, ncell):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _count_rows(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items, lo, cell,
-                radius2, counts, dim_tag, bounds, counter, n_workers):
-    """counts[a] = the length of row a. Rows are taken in chunks from ``counter``
-    (:mod:`.schedule`), as the passes take them: the fluid rows, first in the internal
-    order, cost far more than the wall rows, so equal static halves would leave one
-    thread with nearly all the work."""
+def _scan_rows(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items, lo, cell,
+               radius2, row_start, out, write, dim_tag, bounds, counter, n_workers):
+    """Every row of the list: with ``write`` row a is written at
+    ``out[row_start[a]:row_start[a + 1]]``, else its length is stored in ``out[a]``
+    (``row_start`` unused). Rows are taken in chunks from ``counter`` (:mod:`.schedule`),
+    as the passes take them: the fluid rows, first in the internal order, cost far more
+    than the wall rows, so equal static halves would leave one thread nearly all the work."""
     counter[0] = 0
     n_chunks = bounds.shape[0] - 1
     for _ in prange(n_workers):
         c = next_chunk(counter)
         while c < n_chunks:
             for a in range(bounds[c], bounds[c + 1]):
-                counts[a] = _scan_row(X, n_fluid, cc, ncell, cell_start, cell_fluid_end,
-                                      cell_items, lo, cell, radius2, a, counts, 0, False,
-                                      dim_tag)
-            c = next_chunk(counter)
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def _fill_rows(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items, lo, cell,
-               radius2, row_start, nbr, dim_tag, bounds, counter, n_workers):
-    """Writes row a at ``nbr[row_start[a]:row_start[a + 1]]``, in chunks as :func:`_count_rows`."""
-    counter[0] = 0
-    n_chunks = bounds.shape[0] - 1
-    for _ in prange(n_workers):
-        c = next_chunk(counter)
-        while c < n_chunks:
-            for a in range(bounds[c], bounds[c + 1]):
-                _scan_row(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items, lo,
-                          cell, radius2, a, nbr, row_start[a], True, dim_tag)
+                if write:
+                    _scan_row(X, n_fluid, cc, ncell, cell_start, cell_fluid_end, cell_items,
+                              lo, cell, radius2, a, out, row_start[a], True, dim_tag)
+                else:
+                    out[a] = _scan_row(X, n_fluid, cc, ncell, cell_start, cell_fluid_end,
+                                       cell_items, lo, cell, radius2, a, out, 0, False, dim_tag)
             c = next_chunk(counter)
 
 
@@ -387,16 +376,17 @@ def build_neighbours(position: np.ndarray, n_fluid: int, radius: float,
     threads = numba.get_num_threads()
     counter = new_counter()
     # the count: equal runs of rows, many per thread (a row's cost is not known yet)
-    _count_rows(X, n_fluid, cc, ncell, cell_start, fluid_end, cell_items, lo, cell, r2, counts,
-                dim_tag, chunk_bounds(np.zeros(n, dtype=np.int64), COUNT_CHUNKS_PER_THREAD * threads),
-                counter, threads)
+    _scan_rows(X, n_fluid, cc, ncell, cell_start, fluid_end, cell_items, lo, cell, r2, counts,
+               counts, False, dim_tag,
+               chunk_bounds(np.zeros(n, dtype=np.int64), COUNT_CHUNKS_PER_THREAD * threads),
+               counter, threads)
     row_start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=row_start[1:])
     nbr = np.empty(int(row_start[-1]), dtype=np.int32)
     # the fill: the passes' own chunks, balanced on the slots just counted (kept for them)
     pairs = NeighbourList(row_start, nbr, order, radius, position.copy(), n_builds)
-    _fill_rows(X, n_fluid, cc, ncell, cell_start, fluid_end, cell_items, lo, cell, r2,
-               row_start, nbr, dim_tag, pairs.chunks(threads), counter, threads)
+    _scan_rows(X, n_fluid, cc, ncell, cell_start, fluid_end, cell_items, lo, cell, r2,
+               row_start, nbr, True, dim_tag, pairs.chunks(threads), counter, threads)
     return pairs
 
 
