@@ -220,10 +220,8 @@ def adami_from_sums(cfg, ctx, sums, velocity, density, pressure,
         u_tilde = sum_u[d] / safe
         v_w = velocity[d][nf:]
         u = np.array(velocity[d], dtype=float)
-        if isinstance(no_slip, np.ndarray):  # per row: the mirror where True, else u~_w
-            u[nf:] = np.where(has, np.where(no_slip, 2.0 * v_w - u_tilde, u_tilde), v_w)
-        else:
-            u[nf:] = np.where(has, 2.0 * v_w - u_tilde if no_slip else u_tilde, v_w)
+        # the mirror where no_slip (per row, or for all), else u~_w
+        u[nf:] = np.where(has, np.where(no_slip, 2.0 * v_w - u_tilde, u_tilde), v_w)
         mirrored.append(u)
     return WallState(pressure, density, mirrored)
 
