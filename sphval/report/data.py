@@ -225,7 +225,7 @@ def scan_runs(results_dir, name: str) -> tuple[list[Run], list[Run], int]:
         rj = _read_json(d / rundir.RUN_INFO)
         member = keys is not None or (rj is not None and name in (rj.get("experiments") or []))
         if mark == rundir.CORRUPT and member:
-            why = str(reason).split(": ", 1)[-1] if reason else "files differ from its marker"
+            why = str(reason).split(": ", 1)[-1]
             failed.append(Run(key=d.name, label=d.name, status=rundir.FAILED,
                               reason=f"corrupt run (redone by the next sweep): {why}",
                               params={}, experiments=[name], path=d))
