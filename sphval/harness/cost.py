@@ -19,27 +19,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..solver.config import ConfigError, SimConfig
+from ..solver.config import SimConfig
+from ..solver.eos import water_depth
 from ..solver.execution import Execution
 from ..solver.geometry import DEFAULT_MAX_PARTICLES, estimate_particle_count
-from ..solver.eos import water_depth
 from ..solver.sanity import stability_limits
 from ..solver.simulation import kernel_for
 
 # backend -> {dim: ((particles, particle-steps/s of one thread), ...)}
 RateTable = dict[str, dict[int, tuple[tuple[float, float], ...]]]
 
-# numba backend, one thread, whole runs (rebuilds, sampling, output included), particle-steps
-# per CPU-second of the time loop, default scheme, measured on the 2-core reference VM.
-# 2D: the `resolution` sweep (dry-bed-1 to 0.25 s, 2 jobs x 1 thread, sphval after the
-# in-support row compaction): a/10 1.24e6, a/20 1.37e6, a/25 1.48e6, a/40 1.33e6, a/50 1.48e6,
-# a/80 1.06e6 and a/100 (1 mm) 0.99e6 - the last two while a third process shared the two
-# cores (a sweep's jobs share caches and memory bandwidth too, so these are what a sweep gets);
-# a/200 (89.6 k particles, 61 023 steps) 1.29e6, with two other runs on the two cores.
-# Per CPU-second because the VM was shared: wall-clock rates were lower and say more about
-# the load than the code.
-NUMBA_RATES_2D = ((1.8e3, 1.37e6), (7.4e3, 1.48e6), (1.67e4, 1.06e6), (2.5e4, 0.99e6),
-                  (9.0e4, 1.29e6))
+# numba backend, one thread, whole runs (rebuilds, sampling, probes, output included),
+# particle-steps per CPU-second of the time loop, default scheme (Wendland C2, h = 1.5 dx),
+# on the 2-core reference VM. Refreshed 2026-12-20 from the 15 whole 2D runs of the
+# `paper` and `loads` experiments of 2026-12-19/20 (their meta.json: particles x steps /
+# cpu_time_s; `benchmarks/estimate_check.py` lists them), the double-cosine runs converted
+# to Wendland-equivalent rates by the reach scaling and :data:`KERNEL_COST` below:
+# the column-3d sections (2.5 k particles) 1.18 (Wendland) and 1.14 (double cosine); the
+# seven Lobovsky runs at H/50 (6.8 k) 0.73-0.99, median 0.84; at 1 mm (21-25 k) dry bed I
+# 1.11 (Wendland) and 1.00 (double cosine), the tank 0.90, Lobovsky H/100 0.84 (median
+# 0.95); dry bed II and the wet bed at 1 mm (62-76 k, double cosine, 2 threads) 0.84.
+# The throughput barely moves with size in 2D; it moves with the VM's day (the bench's
+# steps of dry bed I at 1 mm took 18-19 ms on 2026-12-19 and 25 ms on 2026-12-20) and with
+# a run's rebuilds per step (a violent run such as Lobovsky rebuilds every 8 steps, dry
+# bed I every 12). Per CPU-second because the VM was shared: wall-clock rates say more
+# about the load than the code. (Before: a/10-a/200 rates of 2026-12-16 to 12-19, 0.99-1.48;
+# they made the 2026-12-20 paper runs' estimates 1.2-2.3x optimistic.)
+NUMBA_RATES_2D = ((2.5e3, 1.16e6), (6.8e3, 0.84e6), (2.4e4, 0.95e6), (7.6e4, 0.84e6))
 # 3D: column-3d 0.04 m to 0.4 s 0.98e6 (an earlier session); 0.02 m 0.71e6 and 0.01 m
 # 0.47e6 (`sphval bench`, quiet machine, 40 and 10 steps); the whole yeh-petroff-3d run at
 # 0.01 m to 1 s (180 k particles, 12 650 steps, 2 threads) ran at 0.36e6 per CPU-second.
@@ -70,6 +76,19 @@ MEASURED_RATES: RateTable = {
 # a numba run on T threads runs at T x PARALLEL_EFFICIENCY x its one-thread rate
 PARALLEL_EFFICIENCY = NUMBA_PARALLEL_EFFICIENCY
 MEASURED_REACH = 3.0  # kernel support over dx of the measured runs (Wendland C2: 2 x 1.5)
+
+# The kernel's own cost: a kernel's rate over Wendland C2's at the same reach, after the
+# reach scaling (reach / dx)^dim of the neighbour count. The first pass on a geometry
+# evaluates F = (1/r) dW/dr at every slot of the full rows, and the double cosine's sine
+# and cosine (eq. (16)) and the Gaussian's exponential (eq. (17)) cost more than Wendland's
+# polynomial: that pass takes 20-22 ms a step on dry bed I at 1 mm against 9-10 ms, with
+# fewer neighbours (h = 1.3 dx) or as many (1.5 dx). Measured 2026-12-20, `sphval bench`
+# (numba, 1 thread, background paused; --set kernel=...): dry-bed-1 at 1 mm, 2 interleaved
+# repeats, double cosine 0.66 / Wendland 1.01 M particle-steps per CPU-second = 0.65,
+# Gaussian 0.35 / (1.01 x (3 / 4.5)^2) = 0.78; column-3d at 0.02 m, 3 repeats (the VM
+# spread +-20 %), 0.67 and 0.88 (medians of the per-repeat ratios). One factor per kernel,
+# the rounder of the two: estimates of the paper's scheme were 1.5-2.3x optimistic without.
+KERNEL_COST: dict[str, float] = {"wendland-c2": 1.0, "double-cosine": 0.65, "gaussian": 0.8}
 
 
 def nominal_rate(dim: int, n_particles: float, backend: str = "numba",
@@ -168,6 +187,7 @@ class Estimate:
     threads: int = 1
     rates: RateTable | None = None  # the rate table (None: MEASURED_RATES)
     parallel_efficiency: float = PARALLEL_EFFICIENCY
+    kernel_cost: float = 1.0  # the kernel's own cost factor (:data:`KERNEL_COST`)
 
     @property
     def particle_steps(self) -> float:
@@ -180,9 +200,10 @@ class Estimate:
     @property
     def rate(self) -> float:
         """Measured rate, scaled by the neighbour count (pairs per particle ~ reach^dim)
-        and, for numba on several threads, by threads x ``parallel_efficiency``."""
+        and the kernel's own cost (``kernel_cost``) and, for numba on several threads, by
+        threads x ``parallel_efficiency``."""
         one = nominal_rate(self.dim, self.n_fluid + self.n_wall, self.backend, self.rates) \
-            * (MEASURED_REACH / self.reach) ** self.dim
+            * (MEASURED_REACH / self.reach) ** self.dim * self.kernel_cost
         if self.backend == "numba" and self.threads > 1:
             return one * self.threads * self.parallel_efficiency
         return one
@@ -198,7 +219,8 @@ def estimate(cfg: SimConfig, execution: Execution | None = None,
     reach = kernel_for(cfg).support * cfg.h_over_dx
     return Estimate(nf, nw, estimate_steps(cfg), cfg.dim, reach, execution.backend,
                     execution.n_threads, rates,
-                    PARALLEL_EFFICIENCY if parallel_efficiency is None else parallel_efficiency)
+                    PARALLEL_EFFICIENCY if parallel_efficiency is None else parallel_efficiency,
+                    KERNEL_COST[cfg.kernel])
 
 
 # ----------------------------------------------------------------------------- refresh

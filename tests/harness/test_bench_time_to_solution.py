@@ -175,6 +175,26 @@ def test_the_estimate_moves_with_the_rate_it_is_given():
         * (cost.MEASURED_REACH / one.reach) ** 2)
 
 
+def test_a_kernel_costs_its_own_factor_beside_the_neighbour_count():
+    # the double cosine at Wendland's reach (h = 1.5 dx, support 2h): as many neighbours,
+    # the kernel's own cost only; the Gaussian (support 3h) pays both
+    wendland = estimate(cfg_of(), B.Execution("numba", 1), rates=_table(1e6))
+    cosine = estimate(cfg_of(kernel="double-cosine"), B.Execution("numba", 1), rates=_table(1e6))
+    gauss = estimate(cfg_of(kernel="gaussian"), B.Execution("numba", 1), rates=_table(1e6))
+    assert cosine.reach == pytest.approx(wendland.reach)
+    assert cosine.rate == pytest.approx(wendland.rate * cost.KERNEL_COST["double-cosine"])
+    assert cosine.seconds > wendland.seconds
+    assert gauss.rate == pytest.approx(wendland.rate * cost.KERNEL_COST["gaussian"]
+                                       * (wendland.reach / gauss.reach) ** 2)
+
+
+def test_every_kernel_of_the_registry_has_a_measured_cost():
+    from sphval.solver.models import KERNEL_MODELS
+
+    assert set(cost.KERNEL_COST) == set(KERNEL_MODELS)
+    assert all(0.0 < f <= 1.0 for f in cost.KERNEL_COST.values())
+
+
 def _bench_row(backend, threads, n, rate, cpu_rate, dim=2, case="dry-bed-1", dx=0.001):
     return {"backend": backend, "threads": threads, "n_particles": n, "dim": dim, "case": case,
             "dx": dx, "particle_steps_per_s": rate, "particle_steps_per_cpu_s": cpu_rate}
