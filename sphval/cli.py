@@ -145,6 +145,8 @@ def cmd_bench(args) -> int:
     else:
         cases = list(DEFAULT_CASES)
     overrides = parse_set(args.set)
+    if args.scheme is not None:  # resolve() takes the named scheme first, then the --set values
+        overrides = {"scheme": args.scheme, **overrides}
     steps = args.steps if args.steps is not None else 50
     for case, dx in cases:  # validate every case (and its size) before timing any
         values = {"dx": dx, "t_end": 100.0, "sample_interval": 100.0, "snapshot_times": ()}
@@ -173,6 +175,8 @@ def _bench_reference_runs(args) -> int:
             raise UsageError(f"{flag} does not apply to --reference-runs (each run has its own "
                              "case, spacing and end)")
     overrides = parse_set(args.set)
+    if args.scheme is not None:
+        overrides = {"scheme": args.scheme, **overrides}
     for ref in REFERENCE_RUNS:  # validate every run (and its size) before timing any
         _check_size(resolve(ref.case, {"dx": ref.dx, "t_end": ref.t_end_s, **overrides}), args)
     # numba on every core (0) unless --backend, --threads or SPHVAL_THREADS narrow it: the
@@ -257,6 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "T = 3.5, Lobovsky H/200 to T = 7.15, column-3d at 0.01 m to 1 s) "
                         "and project its wall time (numba on every core unless --backend/"
                         "--threads)")
+    b.add_argument("--scheme", help="named scheme: 'default' or 'paper' (the paper's scheme, "
+                   "with its fixed dt scaled with dx); --set values override it")
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--json", action="store_true", help="one JSON object per line")
     add_max_particles(b)

@@ -94,6 +94,7 @@ def bench_case(case: str, dx: float, steps: int = 50, overrides: dict | None = N
         "case": case,
         "dx": dx,
         "dim": cfg.dim,
+        "scheme": str((overrides or {}).get("scheme", "default")),
         "kernel": cfg.kernel,
         "turbulence": cfg.turbulence,
         "density_diffusion": cfg.density_diffusion,
@@ -305,7 +306,7 @@ def _isolated(case, dx, steps, overrides, ex: Execution, t_end: float | None = N
     if t_end is not None:
         cmd += ["--t-end", repr(t_end)]
     for k, v in (overrides or {}).items():
-        cmd += ["--set", f"{k}={v}"]
+        cmd += ["--scheme", str(v)] if k == "scheme" else ["--set", f"{k}={v}"]
     out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 

@@ -285,6 +285,8 @@ def nothing_runs(monkeypatch):
     (["--reference-runs", "--threads", "-1"], ["--threads"]),
     (["--reference-runs", "--max-particles", "1000"], ["particles"]),
     (["--reference-runs", "--set", "nope=1"], ["nope"]),
+    (["--scheme", "nope"], ["nope"]),
+    (["--reference-runs", "--scheme", "nope"], ["nope"]),
 ])
 def test_bad_bench_input_is_one_line_and_runs_nothing(nothing_runs, argv, names):
     rc, out, err = cli("bench", *argv)
@@ -309,3 +311,18 @@ def test_reference_runs_default_to_numba_on_every_core(monkeypatch):
     rc, _, err = cli("bench", "--reference-runs", "--json", "--threads", "1", "--steps", "4")
     assert rc == 0, err
     assert [(e.backend, e.threads) for e in seen[0][0]] == [("numba", 1)] and seen[0][1]["steps"] == 4
+
+
+def test_bench_times_the_named_scheme_with_the_set_values_over_it(monkeypatch):
+    seen = []
+
+    def record(case, dx, steps=50, overrides=None, **kwargs):
+        seen.append(B.bench_config(case, dx, overrides))
+        return []
+    monkeypatch.setattr(C, "bench_compare", record)
+    rc, _, err = cli("bench", "--case", "dry-bed-1", "--dx", "0.01", "--scheme", "paper",
+                     "--set", "cs=0.2", "--backend", "numpy", "--json")
+    assert rc == 0, err
+    (cfg,) = seen
+    assert (cfg.kernel, cfg.density_diffusion, cfg.timestep) == ("double-cosine", "none", "fixed")
+    assert cfg.cs == 0.2  # --set over the scheme
