@@ -42,11 +42,14 @@ from .turbulence import (
     yoshizawa_k,
 )
 from .walls import (
+    LOG_LAW_BED,
+    WallLaw,
     adami_free_slip_bed_from_sums,
     adami_free_slip_bed_wall_pass,
     adami_free_slip_from_sums,
     adami_free_slip_wall_pass,
     adami_from_sums,
+    adami_log_law_bed_wall_pass,
     adami_wall_pass,
     clamp_non_negative,
     continuity_wall,
@@ -194,28 +197,34 @@ TURBULENCE = _registry(
 
 # --- wall model: a pass over the fluid-wall pairs BEFORE the pair forces (see walls.py) ----------
 # apply(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallState is the NumPy pass;
-# extra(cfg, ctx, sums, velocity, density, pressure) -> WallState the combination both backends
-# run; compiled = 1 where it needs the fluid sums of every wall row (walls.wall_sums), 0 if not
+# extra = walls.WallLaw: called as extra(cfg, ctx, sums, velocity, density, pressure) -> WallState,
+# the combination both backends run, and its bed_friction (None, or the bed's friction law added
+# after the force pass); compiled = 1 where it needs the fluid sums of every wall row
+# (walls.wall_sums), 0 if not
 WALL_MODELS = _registry(
     Model("continuity", "dummy density evolved by continuity eq. (10), pressure from EOS (15) "
           "(a 'dynamic' wall; default)", paper="open", apply=continuity_wall_pass,
-          compiled=0, extra=continuity_wall),
+          compiled=0, extra=WallLaw(continuity_wall)),
     Model("fixed-hydrostatic", "dummy pressure from the initial hydrostatic field "
           "rho0 g (eta - z), never evolved", paper="open", apply=fixed_hydrostatic_wall_pass,
-          compiled=0, extra=fixed_hydrostatic_wall),
+          compiled=0, extra=WallLaw(fixed_hydrostatic_wall)),
     Model("adami", "Adami, Hu & Adams 2012: dummy pressure extrapolated from the fluid "
           "(Shepard sum with the gravity term), density from EOS (15) inverted, velocity "
           "mirrored for no-slip in the viscous and strain-rate terms", paper="open",
-          apply=adami_wall_pass, compiled=1, extra=adami_from_sums),
+          apply=adami_wall_pass, compiled=1, extra=WallLaw(adami_from_sums)),
     Model("adami-free-slip", "Adami, Hu & Adams 2012 pressure and density as 'adami', the "
           "wall free-slip in the viscous and strain-rate terms (its velocity there the "
           "fluid's own average: no shear)", paper="open",
-          apply=adami_free_slip_wall_pass, compiled=1, extra=adami_free_slip_from_sums),
+          apply=adami_free_slip_wall_pass, compiled=1, extra=WallLaw(adami_free_slip_from_sums)),
     Model("adami-free-slip-bed", "Adami, Hu & Adams 2012 pressure and density as 'adami'; "
           "a slip condition per surface: the bed free-slip, the end and side walls and "
           "obstacles no-slip, in the viscous and strain-rate terms", paper="open",
           apply=adami_free_slip_bed_wall_pass, compiled=1,
-          extra=adami_free_slip_bed_from_sums),
+          extra=WallLaw(adami_free_slip_bed_from_sums)),
+    Model("adami-log-law-bed", "as 'adami-free-slip-bed', and the bed's friction from the "
+          "smooth-wall law of the wall (kappa 0.41, E 9.8) as a traction on the fluid above "
+          "it: a bed shear stress that does not depend on dx (sphval.solver.wall_friction)",
+          paper="open", apply=adami_log_law_bed_wall_pass, compiled=1, extra=LOG_LAW_BED),
 )
 
 

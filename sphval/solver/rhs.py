@@ -36,7 +36,8 @@ from .models import (
     WALL_MODELS,
     WALL_PRESSURE,
 )
-from .walls import WallContext, WallState, free_slip_velocity
+from .wall_friction import bed_surface_rows, bed_weights_from_pairs
+from .walls import WallContext, WallState, free_slip_velocity, wall_sums
 
 
 @dataclass
@@ -113,7 +114,27 @@ def compute_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, ma
 
     acceleration = [scatter_antisymmetric(pg, masses, pair_acc[d], n) for d in range(dim)]
     acceleration[-1] -= cfg.gravity
+    friction = bed_friction_term(cfg, walls, kernel, pg, position, velocity, density, n_fluid)
+    if friction is not None:  # the wall model's bed friction law (sphval.solver.wall_friction)
+        for d in range(dim):
+            acceleration[d][:n_fluid] += friction[d]
     return Rates(acceleration, pressure, nu_t_max, pg, density.copy(), wall.velocity)
+
+
+def bed_friction_term(cfg: SimConfig, walls: WallContext | None, kernel, pg: PairGeometry,
+                      position, velocity, density, n_fluid: int) -> list | None:
+    """The bed's friction on the fluid rows [m/s^2] where the wall model has a friction law
+    (``WallLaw.bed_friction``, :mod:`sphval.solver.wall_friction`), else None: the weights
+    S_a over the bed-surface rows from the walls' Shepard sums, then the law at each fluid
+    particle's own velocity and height."""
+    law = WALL_MODELS[cfg.wall_model].extra.bed_friction
+    if law is None or walls is None:
+        return None
+    zeros = np.zeros(len(density))  # only the sums of W are used
+    sum_w = wall_sums(cfg, walls, kernel, pg, velocity, zeros, zeros)[0]
+    surface = bed_surface_rows(position[:, n_fluid:], walls.bed, cfg.dx)
+    weight = bed_weights_from_pairs(cfg, n_fluid, kernel, pg, surface, sum_w)
+    return law(cfg, position, velocity, n_fluid, weight)
 
 
 def staggered_rates(cfg: SimConfig, kernel, pairs, position, velocity, density, mass,

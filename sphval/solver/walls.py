@@ -38,6 +38,11 @@ its density, its velocity); the models differ in the wall rows:
   The loads issue's hypothesis: with every wall free-slip the run-up on the end wall has no
   friction, and the water it lifts holds the post-impact pressure high; a no-slip end wall
   with a frictionless bed keeps the surge's speed and brakes the run-up.
+* ``adami-log-law-bed`` (:func:`adami_log_law_bed_wall_pass`): as ``adami-free-slip-bed``
+  (the bed free-slip, every other wall no-slip, in the viscous and strain-rate terms), and
+  the bed's friction from the smooth-wall law of the wall as a traction on the fluid above
+  it (:mod:`sphval.solver.wall_friction`): a wall shear stress that does not depend on dx,
+  between the free-slip bed (none) and the no-slip mirror (one that grows as dx shrinks).
 
 The gate (``gate`` != "none"): one slab of ``wall_layers`` columns of wall particles on the
 downstream face x = d1 of the reservoir, from the bed to the top of the tank walls, lifted
@@ -54,12 +59,14 @@ penetrated least.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from .eos import density_from_pressure
 from .geometry import TankGeometry
+from .wall_friction import bed_acceleration
 
 
 # ----------------------------------------------------------------------------- wall models
@@ -84,6 +91,21 @@ class WallState:
     pressure: np.ndarray  # (N,) P in eq. (11)
     density: np.ndarray  # (N,) rho in eqs. (11)-(13)
     velocity: list  # per dimension (N,): U in the viscous term (12) and the strain rate
+
+
+@dataclass(frozen=True)
+class WallLaw:
+    """What both backends take from a wall model's registry entry (its ``extra``):
+    ``combine(cfg, ctx, sums, velocity, density, pressure) -> WallState``, called as the
+    law itself, and the bed's friction law ``bed_friction(cfg, position, velocity, n_fluid,
+    weight) -> acceleration`` (:func:`sphval.solver.wall_friction.bed_acceleration`) where
+    the model has one (None: the SPH terms carry all the walls' shear)."""
+
+    combine: Callable[..., WallState]
+    bed_friction: Callable[..., list] | None = None
+
+    def __call__(self, cfg, ctx, sums, velocity, density, pressure) -> WallState:
+        return self.combine(cfg, ctx, sums, velocity, density, pressure)
 
 
 # Each wall model is one combination of per-particle arrays, ``*_wall(cfg, ctx, sums,
@@ -177,6 +199,16 @@ def adami_free_slip_bed_from_sums(cfg, ctx, sums, velocity, density, pressure) -
     if ctx.bed is not None:
         no_slip[ctx.bed] = False
     return adami_from_sums(cfg, ctx, sums, velocity, density, pressure, no_slip=no_slip)
+
+
+def adami_log_law_bed_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure) -> WallState:
+    """The wall state of ``adami-log-law-bed``: that of :func:`adami_free_slip_bed_wall_pass`
+    (the bed's friction is not in the SPH terms but a traction, added after the force pass:
+    :func:`sphval.solver.rhs.bed_friction_term`)."""
+    return adami_free_slip_bed_wall_pass(cfg, ctx, kernel, pg, velocity, density, pressure)
+
+
+LOG_LAW_BED = WallLaw(adami_free_slip_bed_from_sums, bed_acceleration)
 
 
 def bed_rows(wall_position: np.ndarray, wall_kind: np.ndarray, geom: TankGeometry,

@@ -93,6 +93,7 @@ CASES = {
                          "artificial_viscosity": "monaghan", "av_alpha": 0.1},
     "dalrymple-rogers": {"k_closure": "dalrymple-rogers"},
     "adami-dalrymple-rogers": {"wall_model": "adami", "k_closure": "dalrymple-rogers"},
+    "adami-log-law-bed": {"wall_model": "adami-log-law-bed"},
 }
 
 
@@ -219,6 +220,8 @@ RUNS = {
     "gate-adami-no-slip": ("dry-bed-1", {"dx": 0.01, "gate": "constant-speed", "gate_speed": 2.0,
                                          "gate_slip": "no-slip", "wall_model": "adami"}),
     "adami-3d": ("column-3d", {"dx": 0.05, "wall_model": "adami"}),
+    "log-law-bed": ("dry-bed-1", {"dx": 0.01, "wall_model": "adami-log-law-bed"}),
+    "log-law-bed-3d": ("column-3d", {"dx": 0.05, "wall_model": "adami-log-law-bed"}),
 }
 
 
@@ -252,7 +255,7 @@ def test_a_gate_removed_on_both_backends():
     assert np.max(np.abs(a.density - b.density)) <= 1e-13 * ref.config.rho0
 
 
-@pytest.mark.parametrize("name", ["adami", "gate-adami-no-slip", "adami-3d"])
+@pytest.mark.parametrize("name", ["adami", "gate-adami-no-slip", "adami-3d", "log-law-bed"])
 def test_threads_do_not_change_results(name):
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba has one thread here")

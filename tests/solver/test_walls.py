@@ -20,7 +20,8 @@ from sphval.solver.walls import (
     gate_lift,
 )
 
-WALL_MODELS = ["continuity", "fixed-hydrostatic", "adami", "adami-free-slip", "adami-free-slip-bed"]
+WALL_MODELS = ["continuity", "fixed-hydrostatic", "adami", "adami-free-slip", "adami-free-slip-bed",
+               "adami-log-law-bed"]
 
 
 @pytest.fixture(scope="module", params=WALL_MODELS)

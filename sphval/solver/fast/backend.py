@@ -39,6 +39,7 @@ from ..models import (
     WALL_PRESSURE,
 )
 from ..setup import resolve
+from ..wall_friction import bed_surface_rows
 from ..walls import free_slip_from_sums
 from . import rates as R
 from . import wait_settings
@@ -94,6 +95,7 @@ class NumbaBackend:
         self.use_turb = TURBULENCE[cfg.turbulence].compiled == 1
         self.k_width = K_CLOSURES[cfg.k_closure].extra(cfg)  # the k closure's filter width
         self.wall_model = WALL_MODELS[cfg.wall_model]
+        self._wall_sums: tuple | None = None  # the last wall pass's sums (wall_state)
         self.wall_clamp = WALL_PRESSURE[cfg.wall_pressure].apply  # every clamp entry has apply
         self.ncomp = self.dim * (self.dim + 1) // 2
         self.dim_tag = (0,) * self.dim  # selects the passes compiled for this dimension
@@ -168,6 +170,7 @@ class NumbaBackend:
                         np.ascontiguousarray(velocity), np.ascontiguousarray(density),
                         np.ascontiguousarray(pressure), self.nf, self.kid, self.kc, self.reach2,
                         *sums)
+        self._wall_sums = sums  # the bed friction's weights use sum_w (bed_friction)
         ws = self.wall_model.extra(cfg, ctx, sums if self.wall_model.compiled == 1 else None,
                                    velocity, density, pressure)
         if sums is None:
@@ -225,9 +228,32 @@ class NumbaBackend:
                      cfg.av_alpha, cfg.sound_speed, self.use_turb, Rr,
                      cfg.gravity, order, acc, F, nbr_in, len_in, self.use_turb,
                      not self.use_turb, self.dim_tag, *self._schedule(pairs))
-        self.clock.add("force", t)
+        t = self.clock.add("force", t)
+        friction = self.bed_friction(pairs, position, velocity)
+        if friction is not None:  # the wall model's bed friction law (sphval.solver.wall_friction)
+            for d in range(dim):
+                acc[d, :nf] += friction[d]
+            self.clock.add("walls", t)
         return FastRates(list(acc), pressure, nu_t_max, None, density.copy(), pairs, X, rho,
                          pairs.F_generation, velocity)
+
+    def bed_friction(self, pairs: NeighbourList, position, velocity) -> list | None:
+        """:func:`sphval.solver.rhs.bed_friction_term` on this pass's wall sums: the weights
+        S_a from :func:`.walls.bed_weights`, then the wall model's own law (None where it
+        has none)."""
+        law = self.wall_model.extra.bed_friction
+        if law is None or self.walls is None:
+            return None
+        cfg, nf = self.cfg, self.nf
+        assert self._wall_sums is not None  # the model needs sums: wall_state gathered them
+        sum_w = self._wall_sums[0]
+        nw = len(sum_w)
+        is_surface = np.zeros(nw, dtype=np.bool_)
+        is_surface[bed_surface_rows(position[:, nf:], self.walls.bed, cfg.dx)] = True
+        weight = np.zeros(nf)
+        W.bed_weights(pairs.row_start, pairs.nbr, pairs.order, np.ascontiguousarray(position),
+                      nf, is_surface, sum_w, self.kid, self.kc, self.reach2, cfg.dx, weight)
+        return law(cfg, position, velocity, nf, weight)
 
     def staggered_rates(self, pairs: NeighbourList, position, velocity, density,
                         dt: float) -> FastRates:

@@ -93,3 +93,34 @@ def wall_sums(row_start, nbr, order, position, velocity, density, pressure, n_fl
         if dim == 3:
             sum_r[2, k] = sr2
             sum_u[2, k] = su2
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def bed_weights(row_start, nbr, order, position, n_fluid, is_surface, sum_w, kid, kc, reach2,
+                dx, out):
+    """S_a = (1/dx) sum_b W_ab / sum_f W_bf of every fluid particle over its bed-surface
+    wall neighbours b (``is_surface`` over the original wall index, original index - n_fluid;
+    ``sum_w`` the walls' Shepard sums of :func:`wall_sums`), written to ``out[order[a]]``:
+    the weights of the bed friction law (:mod:`sphval.solver.wall_friction`), the NumPy
+    reference :func:`sphval.solver.wall_friction.bed_weights_from_pairs`. Each fluid row
+    sums its own terms (no atomics); a fluid particle without such neighbours gets 0."""
+    dim = position.shape[0]
+    for a in prange(n_fluid):
+        f = order[a]
+        xf0 = position[0, f]
+        xf1 = position[1, f]
+        xf2 = position[2, f] if dim == 3 else 0.0
+        s = 0.0
+        for m in range(row_start[a], row_start[a + 1]):
+            b = nbr[m]
+            if b < n_fluid:
+                continue
+            w = order[b]
+            k = w - n_fluid
+            if not is_surface[k]:
+                continue
+            r0, r1, r2c, rr = pair_offset(position, xf0, xf1, xf2, w, dim)  # r_f - r_w
+            if rr >= reach2:
+                continue
+            s += kernel_w(kid, kc, sqrt(rr)) / sum_w[k]
+        out[f] = s / dx
