@@ -84,15 +84,18 @@ def bed_acceleration(cfg, position, velocity, n_fluid: int, weight) -> list:
     """dU/dt of the bed friction on the fluid rows [m/s^2], per dimension (n_fluid,) (the
     vertical component 0): :func:`friction_velocity_squared` at each fluid particle's own
     speed along the bed and height above it (z, the bed at z = 0, kept >= 1e-3 dx), times
-    :func:`bed_traction` with its weight S_a. Particles without bed-surface neighbours get
-    S_a = 0 and no traction."""
+    :func:`bed_traction` with its weight S_a. Only the particles with bed-surface neighbours
+    (S_a > 0, a few layers above the bed) are evaluated; the others get no traction."""
     nu = cfg.viscosity / cfg.rho0
-    tangential = [np.asarray(velocity[d][:n_fluid], dtype=float) for d in range(cfg.dim - 1)]
+    near = np.flatnonzero(weight > 0.0)
+    tangential = [np.asarray(velocity[d][near], dtype=float) for d in range(cfg.dim - 1)]
     speed = np.sqrt(sum(u * u for u in tangential))
-    height = np.maximum(position[-1][:n_fluid], 1e-3 * cfg.dx)
-    u_tau2 = np.where(weight > 0.0, friction_velocity_squared(speed, height, nu), 0.0)
-    acc = bed_traction(u_tau2, weight, tangential)
-    return acc + [np.zeros(n_fluid)]
+    height = np.maximum(position[-1][near], 1e-3 * cfg.dx)
+    u_tau2 = friction_velocity_squared(speed, height, nu)
+    acc = [np.zeros(n_fluid) for _ in range(cfg.dim)]
+    for d, a in enumerate(bed_traction(u_tau2, weight[near], tangential)):
+        acc[d][near] = a
+    return acc
 
 
 def bed_weights_from_pairs(cfg, n_fluid: int, kernel, pg, surface: np.ndarray,
