@@ -2,6 +2,7 @@
 physical term, each term the entry of its registry (:mod:`sphval.solver.models`).
 
     d U_a / dt   = g - eq. (11) + eq. (12) + eq. (13)   = eq. (14)  [+ artificial viscosity]
+                   [+ the wall model's bed friction, :func:`bed_friction_term`]
     d rho_a / dt = eq. (10)  [+ density diffusion]
 
 The wall pass (``wall_model``, :mod:`sphval.solver.walls`) runs first and sets the pressure,
