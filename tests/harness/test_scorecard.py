@@ -244,8 +244,10 @@ def test_rows_come_from_the_registries(monkeypatch, tmp_path, capsys):
 def test_shipped_scorecards_load_and_dry_run(capsys, tmp_path):
     assert set(S.available_scorecards()) >= {"scorecard", "scorecard-quick", "scorecard-walls"}
     walls = S.load_scorecard("walls")
-    assert [v.name for v in walls.variants] == ["default", "wall_model=adami",
-                                                "wall_model=adami-free-slip"]
+    assert [v.name for v in walls.variants] == [
+        "default", "wall_model=adami", "wall_model=adami-free-slip",
+        "wall_model=adami-free-slip-bed", "wall_model=adami-log-law-bed",
+        "wall_model=adami+wall_pressure=eos", "wall_model=adami-log-law-bed+wall_pressure=eos"]
     assert all(t.source for t in walls.targets)
     for name in ("quick", None):
         sc = S.load_scorecard(name)
